@@ -1,0 +1,1 @@
+"""OpenCL sources of orthorect, shipped as package data (``orthorect.kernels``)."""

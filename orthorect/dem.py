@@ -1,0 +1,120 @@
+"""DEM (and geoid) access on the host: read with rasterio, sample in the DEM's own grid and CRS.
+
+Heights inside the engine are ellipsoidal (WGS84). A DEM is taken as ellipsoidal unless a geoid
+grid is given, in which case ``h = H + N`` (orthometric height plus geoid undulation).
+Sampling is bilinear between DEM cell centres; nodata, and points outside the grid, give NaN.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import rasterio
+from pyproj import CRS, Transformer
+
+from .errors import OrthorectError
+
+_LONLAT = CRS.from_epsg(4326)
+
+
+class DemError(OrthorectError, ValueError):
+    """A DEM or geoid file cannot be used."""
+
+
+class Grid:
+    """A single-band raster held in memory with NaN for nodata, sampled by lon/lat."""
+
+    def __init__(self, data: np.ndarray, transform, crs: CRS, source: str = "<memory>"):
+        self.data = np.asarray(data, dtype=np.float64)
+        self.transform = transform
+        self.crs = CRS.from_user_input(crs)
+        self.source = source
+        if transform.b != 0 or transform.d != 0:
+            raise DemError(f"{source}: rotated geotransforms are not supported")
+        self._to_grid = None
+        if not self.crs.equals(_LONLAT, ignore_axis_order=True):
+            self._to_grid = Transformer.from_crs(_LONLAT, self.crs, always_xy=True)
+
+    @classmethod
+    def open(cls, path: str | os.PathLike, band: int = 1) -> Grid:
+        path = Path(path)
+        try:
+            with rasterio.open(path) as ds:
+                data = ds.read(band, masked=True).astype(np.float64).filled(np.nan)
+                crs = ds.crs
+                transform = ds.transform
+        except rasterio.errors.RasterioIOError as exc:
+            raise DemError(f"{path}: cannot open: {exc}") from None
+        if crs is None:
+            raise DemError(f"{path}: no coordinate reference system")
+        return cls(data, transform, CRS.from_wkt(crs.to_wkt()), str(path))
+
+    def pixel(self, lon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fractional (row, col) of lon/lat, 0 at the centre of the first cell."""
+        x, y = np.asarray(lon, np.float64), np.asarray(lat, np.float64)
+        if self._to_grid is not None:
+            x, y = self._to_grid.transform(x, y)
+        t = self.transform
+        col = (x - t.c) / t.a - 0.5
+        row = (y - t.f) / t.e - 0.5
+        return row, col
+
+    def sample(self, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+        """Bilinear value at lon/lat (degrees); NaN outside the grid or next to nodata."""
+        row, col = self.pixel(lon, lat)
+        ny, nx = self.data.shape
+        with np.errstate(invalid="ignore"):
+            inside = (row >= 0) & (row <= ny - 1) & (col >= 0) & (col <= nx - 1)
+        row = np.where(inside, row, 0.0)
+        col = np.where(inside, col, 0.0)
+        ri = np.clip(np.floor(row), 0, max(ny - 2, 0)).astype(np.intp)
+        ci = np.clip(np.floor(col), 0, max(nx - 2, 0)).astype(np.intp)
+        fr, fc = row - ri, col - ci
+        d = self.data
+        v = ((d[ri, ci] * (1 - fc) + d[ri, ci + 1] * fc) * (1 - fr)
+             + (d[ri + 1, ci] * (1 - fc) + d[ri + 1, ci + 1] * fc) * fr)
+        return np.where(inside, v, np.nan)
+
+
+class Dem:
+    """Ellipsoidal heights from a DEM grid, optionally converted with a geoid grid."""
+
+    def __init__(self, grid: Grid, geoid: Grid | None = None):
+        self.grid = grid
+        self.geoid = geoid
+        finite = np.isfinite(grid.data)
+        if not np.any(finite):
+            raise DemError(f"{grid.source}: the DEM holds no valid height")
+        lo, hi = float(np.min(grid.data[finite])), float(np.max(grid.data[finite]))
+        if geoid is not None:
+            gf = geoid.data[np.isfinite(geoid.data)]
+            lo, hi = lo + float(gf.min()), hi + float(gf.max())
+        self.min_height, self.max_height = lo, hi
+
+    @classmethod
+    def open(cls, path: str | os.PathLike, geoid: str | os.PathLike | None = None) -> Dem:
+        return cls(Grid.open(path), Grid.open(geoid) if geoid else None)
+
+    @property
+    def source(self) -> str:
+        return self.grid.source
+
+    @property
+    def cell_size_m(self) -> float:
+        """The smaller side of a DEM cell in metres (degrees converted at the grid's centre)."""
+        t = self.grid.transform
+        dx, dy = abs(t.a), abs(t.e)
+        if self.grid.crs.is_geographic:
+            ny = self.grid.data.shape[0]
+            lat = np.radians(t.f + t.e * ny / 2)
+            return float(min(dx * 111320.0 * np.cos(lat), dy * 110574.0))
+        return float(min(dx, dy))
+
+    def sample(self, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+        """Ellipsoidal height (m) at lon/lat; NaN outside the DEM or in its holes."""
+        h = self.grid.sample(lon, lat)
+        if self.geoid is not None:
+            h = h + self.geoid.sample(lon, lat)
+        return h

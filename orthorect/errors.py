@@ -1,0 +1,22 @@
+"""The exceptions orthorect raises for bad input: each names the file, the key and the value."""
+
+from __future__ import annotations
+
+
+class OrthorectError(Exception):
+    """Base class of every error orthorect reports to a user."""
+
+
+class SceneError(OrthorectError, ValueError):
+    """A scene model file is malformed.
+
+    The message names the file, the key path (``attitude.quaternions[3]``) and the value.
+    """
+
+
+class OutOfRangeError(OrthorectError, ValueError):
+    """A time (or line) lies outside what the attitude or ephemeris samples cover."""
+
+
+class EarthOrientationError(OrthorectError, ValueError):
+    """Earth orientation parameters are not available for a requested date."""

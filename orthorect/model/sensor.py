@@ -1,0 +1,141 @@
+"""The full rigorous model of one scene (seed 000 eq. 12), evaluated directly.
+
+``P = S(t) + m · R_ITRF←ref(t) · R(q(t)) · R_body←cam · u(p)`` where ``t`` is the line time,
+``q(t)`` the attitude interpolated in its own frame, ``S(t)`` the ephemeris interpolated in its own
+frame and both taken to ITRF with ``R_ITRF←J2000(t)`` at that same time when they are given in
+J2000 (the spec's literal reading: interpolate, then rotate).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from ..earth import EarthRotation
+from ..errors import OutOfRangeError
+from ..scene import SceneModel
+from . import interp
+from .los import look_direction, mounting_matrix, quaternion_matrix, time_line
+from .los import line_time as _line_time
+
+
+class SensorModel:
+    """A scene model ready to evaluate: lines of sight in ITRF for image points.
+
+    All methods are vectorised over numpy arrays of points. ``extrapolate=False`` (the default)
+    raises :class:`~orthorect.errors.OutOfRangeError` naming the line and the covered range when
+    a line's time is outside the attitude or ephemeris samples.
+    """
+
+    def __init__(self, scene: SceneModel):
+        self.scene = scene
+        self.mounting = mounting_matrix(scene.mounting)
+        att, eph = scene.attitude, scene.ephemeris
+        self.t_first = max(att.times[0], eph.times[0])
+        self.t_last = min(att.times[-1], eph.times[-1])
+        self._earth: EarthRotation | None = None
+        if "J2000" in (att.frame, eph.frame):
+            eo = scene.earth_orientation
+            fixed = eo.source == "fixed"
+            lo = min(att.times[0], eph.times[0])
+            hi = max(att.times[-1], eph.times[-1])
+            self._earth = EarthRotation(
+                scene.epoch, (lo, hi), dut1=eo.dut1 if fixed else None,
+                xp=eo.xp if fixed else None, yp=eo.yp if fixed else None,
+            )
+
+    # -- time ------------------------------------------------------------------------------
+
+    @property
+    def lines(self) -> int:
+        return self.scene.lines
+
+    @property
+    def samples(self) -> int:
+        return self.scene.samples
+
+    def line_time(self, line: np.ndarray) -> np.ndarray:
+        """Seed 000 eq. 1 (or the line-time table)."""
+        return _line_time(self.scene.line_time, line)
+
+    def time_line(self, t: np.ndarray) -> np.ndarray:
+        return time_line(self.scene.line_time, t)
+
+    @cached_property
+    def covered_lines(self) -> tuple[float, float]:
+        """The (fractional) line range whose times the attitude and ephemeris cover."""
+        a, b = self.time_line(np.array([self.t_first, self.t_last]))
+        return (float(min(a, b)), float(max(a, b)))
+
+    def line_covered(self, line: np.ndarray) -> np.ndarray:
+        t = self.line_time(line)
+        return (t >= self.t_first) & (t <= self.t_last)
+
+    def check_lines(self, line: np.ndarray) -> None:
+        line = np.asarray(line, dtype=np.float64)
+        ok = self.line_covered(line)
+        if not np.all(ok):
+            i = int(np.flatnonzero(~ok.ravel())[0])
+            bad = line.ravel()[i]
+            raise OutOfRangeError(
+                f"{self.scene.source}: line {bad:.3f} (t = {self.line_time(bad):.6f} s) is "
+                f"outside the covered time range [{self.t_first:.6f}, {self.t_last:.6f}] s "
+                f"(lines {self.covered_lines[0]:.1f} to {self.covered_lines[1]:.1f})"
+            )
+
+    # -- platform --------------------------------------------------------------------------
+
+    def earth(self, t: np.ndarray) -> np.ndarray:
+        """``R_ITRF←J2000(t)``."""
+        if self._earth is None:
+            return np.broadcast_to(np.eye(3), np.shape(t) + (3, 3))
+        return self._earth.matrix(t)
+
+    def position(self, t: np.ndarray, extrapolate: bool = True) -> np.ndarray:
+        """Projection centre ``S(t)`` in ITRF (m)."""
+        eph = self.scene.ephemeris
+        p = interp.interpolate_positions(eph.times, eph.positions, eph.velocities,
+                                         eph.interpolation, t, extrapolate)
+        if eph.frame == "J2000":
+            p = np.einsum("...ij,...j->...i", self.earth(t), p)
+        return p
+
+    def body_rotation(self, t: np.ndarray, extrapolate: bool = True) -> np.ndarray:
+        """``R_ITRF←body(t)`` (attitude interpolated in its frame, then taken to ITRF)."""
+        att = self.scene.attitude
+        q = interp.interpolate_quaternions(att.times, att.quaternions, att.interpolation, t,
+                                           extrapolate)
+        r = quaternion_matrix(q)
+        if att.frame == "J2000":
+            r = self.earth(t) @ r
+        return r
+
+    def camera_rotation(self, t: np.ndarray, extrapolate: bool = True) -> np.ndarray:
+        """``R_ITRF←cam(t) = R_ITRF←ref · R(q) · R_body←cam`` (seed 000 eq. 9)."""
+        return self.body_rotation(t, extrapolate) @ self.mounting
+
+    def camera_direction(self, line: np.ndarray, sample: np.ndarray) -> np.ndarray:
+        """Camera-frame unit look direction of image points (eqs. 2-3 and the other forms)."""
+        return look_direction(self.scene.look_angles, self.scene.correction, line, sample)
+
+    def los(self, line: np.ndarray, sample: np.ndarray,
+            extrapolate: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Projection centre ``S`` and unit ITRF direction ``v`` of image points (eq. 12)."""
+        line, sample = np.broadcast_arrays(np.asarray(line, np.float64),
+                                           np.asarray(sample, np.float64))
+        if not extrapolate:
+            self.check_lines(line)
+        t = self.line_time(line)
+        s = self.position(t)
+        r = self.camera_rotation(t)
+        u = self.camera_direction(line, sample)
+        v = np.einsum("...ij,...j->...i", r, u)
+        return s, v
+
+    def camera_frame(self, line: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+        """Direction ``R_cam←ITRF(t) · (P − S(t))`` of ground points seen from line ``line``."""
+        t = self.line_time(line)
+        s = self.position(t)
+        r = self.camera_rotation(t)
+        return np.einsum("...ji,...j->...i", r, xyz - s)

@@ -1,0 +1,202 @@
+"""Scenes with known truth: ``orthorect simulate OUTDIR --sensor NAME --seed N``.
+
+Writes ``scene.json`` (nominal model), ``truth.json`` (the same with injected errors: mounting,
+constant attitude bias, look-angle bias, time offset; the values under ``extra.injected``),
+``dem.tif`` (ellipsoidal heights, EPSG:4326), ``texture.tif`` (the georeferenced reference),
+``image.tif`` (the raw image: every pixel's ground point found by DEM ray intersection through
+``truth.json``, the texture sampled there) and ``gcps.csv`` (control and check points).
+
+Independence: the orbit and its ITRF ephemeris are built with ``erfa.c2t06a`` called directly and
+with Keplerian motion, not with the engine's interpolated Earth rotation; the renderer uses the
+host reference model, so tests of that reference go to ERFA, pyproj and brute-force searches.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..dem import Dem, Grid
+from ..earth import ecef_to_geodetic
+from ..model.locate import ground_at_height, intersect_dem
+from ..model.los import matrix_quaternion, quaternion_matrix
+from ..model.sensor import SensorModel
+from ..rasterio_io import atomic_path, write_geotiff
+from ..scene import SceneModel, save
+from . import sensors, terrain
+from .orbit import _rotvec_matrix, make_scene
+
+
+@dataclass
+class SimulationOptions:
+    sensor: str = "zy3-nadir"
+    seed: int = 0
+    lines: int = 512
+    samples: int = 512
+    n_gcps: int = 30
+    n_control: int = 6
+    gcp_image_sigma: float = 0.3  # px
+    gcp_ground_sigma: float = 0.5  # m, each axis
+    relief: float | None = None  # m; default: up to 2000 m, limited by the footprint size
+    lon: float | None = None
+    lat: float | None = None
+
+
+def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneModel, dict]:
+    """The truth: nominal plus mounting, attitude bias, look-angle bias and a time offset.
+
+    Magnitudes like seed 000 table 1 (tens of metres on the ground from 500 km).
+    """
+    truth = nominal.copy()
+    d_mount = rng.normal(0.0, [20e-6, 20e-6, 80e-6])
+    truth.mounting.roll += d_mount[0]
+    truth.mounting.pitch += d_mount[1]
+    truth.mounting.yaw += d_mount[2]
+    bias = rng.normal(0.0, 30e-6, 3)
+    rb = _rotvec_matrix(bias)
+    q = truth.attitude.quaternions
+    truth.attitude.quaternions = matrix_quaternion(quaternion_matrix(q) @ rb)
+    la = truth.look_angles
+    look: dict = {}
+    if la.kind == "table":
+        dpx, dpy = rng.normal(0.0, 15e-6, 2)
+        la.psi_x = la.psi_x + dpx
+        la.psi_y = la.psi_y + dpy
+        look = {"psi_x_bias": dpx, "psi_y_bias": dpy}
+    elif la.kind == "focal_plane":
+        dc = float(rng.normal(0.0, 1.0))
+        la.center_sample += dc
+        look = {"center_sample_shift": dc}
+    dt = float(rng.choice([-1, 1]) * rng.uniform(0.5e-3, 2e-3))
+    truth.line_time.reference_time += dt
+    injected = {
+        "mounting": {"roll": d_mount[0], "pitch": d_mount[1], "yaw": d_mount[2]},
+        "attitude_bias_rotvec": bias.tolist(),
+        "look_angles": look,
+        "time_offset": dt,
+    }
+    injected = json.loads(json.dumps(injected, default=float))
+    truth.extra = dict(truth.extra, injected=injected)
+    return truth, injected
+
+
+def footprint_bounds(model: SensorModel, h_lo: float, h_hi: float, margin: float = 0.15
+                     ) -> tuple[float, float, float, float]:
+    """lon/lat box of the image border located at two heights, grown by ``margin``."""
+    n = 16
+    ll = np.concatenate([np.linspace(0, model.lines - 1, n), np.full(n, model.lines - 1),
+                         np.linspace(0, model.lines - 1, n), np.zeros(n)])
+    ss = np.concatenate([np.zeros(n), np.linspace(0, model.samples - 1, n),
+                         np.full(n, model.samples - 1), np.linspace(0, model.samples - 1, n)])
+    lons, lats = [], []
+    for h in (h_lo, h_hi):
+        lon, lat, _ = ecef_to_geodetic(ground_at_height(model, ll, ss, np.full(ll.size, h)))
+        lons.append(lon)
+        lats.append(lat)
+    lon, lat = np.concatenate(lons), np.concatenate(lats)
+    dx, dy = np.ptp(lon) * margin + 1e-4, np.ptp(lat) * margin + 1e-4
+    return lon.min() - dx, lat.min() - dy, lon.max() + dx, lat.max() + dy
+
+
+def render(model: SensorModel, dem: Dem, tex: Grid, rows_per_chunk: int = 64) -> np.ndarray:
+    """Raw image through ``model``: DEM ray intersection per pixel, texture sampled there."""
+    out = np.zeros((model.lines, model.samples), dtype=np.float64)
+    ss = np.arange(model.samples, dtype=np.float64)
+    for l0 in range(0, model.lines, rows_per_chunk):
+        ll = np.arange(l0, min(l0 + rows_per_chunk, model.lines), dtype=np.float64)
+        lg, sg = np.meshgrid(ll, ss, indexing="ij")
+        p = intersect_dem(model, lg, sg, dem)
+        lon, lat, _ = ecef_to_geodetic(p)
+        out[l0:l0 + ll.size] = tex.sample(lon, lat)
+    return out
+
+
+def make_gcps(model: SensorModel, dem: Dem, opts: SimulationOptions,
+              rng: np.random.Generator) -> list[dict]:
+    """Control and check points on a jittered grid: true positions plus measurement noise."""
+    n = opts.n_gcps
+    k = int(np.ceil(np.sqrt(n)))
+    cells = rng.permutation(k * k)[:n]
+    li = (cells // k + rng.uniform(0.1, 0.9, n)) / k * (model.lines - 1)
+    si = (cells % k + rng.uniform(0.1, 0.9, n)) / k * (model.samples - 1)
+    p = intersect_dem(model, li, si, dem)
+    lon, lat, h = ecef_to_geodetic(p)
+    ok = np.isfinite(lon)
+    li, si, lon, lat, h = li[ok], si[ok], lon[ok], lat[ok], h[ok]
+    m = li.size
+    sig_g = opts.gcp_ground_sigma
+    north = rng.normal(0, sig_g, m) / 110574.0
+    east = rng.normal(0, sig_g, m) / (111320.0 * np.cos(np.radians(lat)))
+    rows = []
+    order = rng.permutation(m)
+    for rank, i in enumerate(order):
+        rows.append({
+            "id": f"G{rank + 1:03d}",
+            "kind": "control" if rank < opts.n_control else "check",
+            "line": li[i] + rng.normal(0, opts.gcp_image_sigma),
+            "sample": si[i] + rng.normal(0, opts.gcp_image_sigma),
+            "lon": lon[i] + east[i],
+            "lat": lat[i] + north[i],
+            "height": h[i] + rng.normal(0, sig_g),
+        })
+    return rows
+
+
+def write_gcps(path: Path, rows: list[dict]) -> None:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["id", "kind", "line", "sample", "lon", "lat", "height"])
+        for r in rows:
+            w.writerow([r["id"], r["kind"], f"{r['line']:.4f}", f"{r['sample']:.4f}",
+                        f"{r['lon']:.9f}", f"{r['lat']:.9f}", f"{r['height']:.4f}"])
+
+
+def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
+    """Simulate a scene into ``outdir``; returns a summary (paths, sizes, injected errors)."""
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    sensor = sensors.get(opts.sensor)
+    rng = np.random.default_rng(opts.seed)
+    nominal = make_scene(sensor, rng, opts.lines, opts.samples, opts.lon, opts.lat)
+    nominal.source = str(out / "scene.json")
+    truth, injected = inject_errors(nominal, rng)
+    truth.source = str(out / "truth.json")
+    model = SensorModel(truth)
+
+    # terrain under the footprint
+    lon0, lat0, lon1, lat1 = footprint_bounds(model, 0.0, 2000.0)
+    width_m = min((lon1 - lon0) * 111320 * np.cos(np.radians(lat0)), (lat1 - lat0) * 110574)
+    relief = opts.relief if opts.relief is not None else float(min(2000.0, 0.6 * width_m))
+    base = float(rng.uniform(50, 400))
+    gsd = sensor.gsd_across
+    cell = float(np.clip(4 * gsd, 8.0, 30.0))
+    bounds = footprint_bounds(model, base, base + relief)
+    tr, ny, nx = terrain.grid_for(bounds, cell)
+    heights = terrain.terrain(rng, ny, nx, relief, base)
+    write_geotiff(out / "dem.tif", heights.astype(np.float32), tr, "EPSG:4326", nodata=-32768.0)
+    dem = Dem(Grid(heights, tr, "EPSG:4326", str(out / "dem.tif")))
+
+    # texture at about half the ground sample distance
+    ttr, tny, tnx = terrain.grid_for(bounds, min(sensor.gsd_across, sensor.gsd_along) / 2)
+    tex = terrain.texture(rng, tny, tnx)
+    write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326")
+    tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
+
+    img = render(model, dem, tex_grid)
+    holes = ~np.isfinite(img)
+    raw = np.where(holes, 0, np.rint(img)).astype(np.uint16)
+    write_geotiff(out / "image.tif", raw, nodata=0)
+
+    gcps = make_gcps(model, dem, opts, rng)
+    write_gcps(out / "gcps.csv", gcps)
+    save(nominal, out / "scene.json")
+    save(truth, out / "truth.json")
+    return {
+        "outdir": str(out), "sensor": sensor.name, "lines": opts.lines,
+        "samples": opts.samples, "dem_cells": [ny, nx], "relief_m": relief,
+        "holes": int(holes.sum()), "gcps": len(gcps), "injected": injected,
+    }

@@ -1,0 +1,75 @@
+"""Synthetic terrain (ellipsoidal heights) and a reference texture, both georeferenced in EPSG:4326."""
+
+from __future__ import annotations
+
+import numpy as np
+from affine import Affine
+
+
+def _fbm(rng: np.random.Generator, ny: int, nx: int, beta: float) -> np.ndarray:
+    """Fractional-Brownian surface by spectral synthesis (power ∝ f^−beta), unit variance."""
+    fy = np.fft.fftfreq(ny)[:, None]
+    fx = np.fft.rfftfreq(nx)[None, :]
+    f = np.sqrt(fx * fx + fy * fy)
+    f[0, 0] = 1.0
+    amp = f ** (-beta / 2)
+    amp[0, 0] = 0.0
+    spec = amp * (rng.normal(size=amp.shape) + 1j * rng.normal(size=amp.shape))
+    z = np.fft.irfft2(spec, s=(ny, nx))
+    return (z - z.mean()) / z.std()
+
+
+def grid_for(bounds: tuple[float, float, float, float], cell_m: float
+             ) -> tuple[Affine, int, int]:
+    """Geotransform and size of a lon/lat grid of ~``cell_m`` cells covering ``bounds``."""
+    west, south, east, north = bounds
+    lat = np.radians(0.5 * (south + north))
+    dlat = cell_m / 110574.0
+    dlon = cell_m / (111320.0 * np.cos(lat))
+    nx = int(np.ceil((east - west) / dlon)) + 1
+    ny = int(np.ceil((north - south) / dlat)) + 1
+    return Affine(dlon, 0, west, 0, -dlat, north), ny, nx
+
+
+def terrain(rng: np.random.Generator, ny: int, nx: int, relief: float,
+            base: float) -> np.ndarray:
+    """Heights from ``base`` (plains) to ``base + relief`` (mountains) with real slopes.
+
+    A rough fBm is multiplied by a smooth ramp so that one part of the grid is plain and the
+    rest rises into mountains; ridges are sharpened by a power law.
+    """
+    rough = _fbm(rng, ny, nx, 3.2)
+    rough = (rough - rough.min()) / (rough.max() - rough.min())
+    ramp_dir = rng.uniform(0, 2 * np.pi)
+    yy, xx = np.mgrid[0:ny, 0:nx]
+    s = (np.cos(ramp_dir) * (xx / max(nx - 1, 1) - 0.5)
+         + np.sin(ramp_dir) * (yy / max(ny - 1, 1) - 0.5))
+    ramp = 1.0 / (1.0 + np.exp(-8.0 * s))
+    z = ramp * rough**1.5
+    z = (z - z.min()) / (z.max() - z.min())
+    return base + relief * z
+
+
+def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
+    """A reference scene: fields, roads, buildings; float32 values in roughly 50-950."""
+    fields = _fbm(rng, ny, nx, 2.0)
+    detail = _fbm(rng, ny, nx, 1.0)
+    img = 480 + 140 * fields + 40 * detail
+    # roads: a few straight bright lines
+    yy, xx = np.mgrid[0:ny, 0:nx].astype(np.float64)
+    for _ in range(6):
+        ang = rng.uniform(0, np.pi)
+        off = rng.uniform(-0.4, 0.4) * min(nx, ny)
+        d = np.abs(np.cos(ang) * (xx - nx / 2) + np.sin(ang) * (yy - ny / 2) - off)
+        img = np.where(d < 2.0, 850.0, img)
+    # buildings: dark and bright rectangles
+    for _ in range(max(10, nx * ny // 20000)):
+        cy, cx = rng.integers(0, ny), rng.integers(0, nx)
+        hy, hx = rng.integers(2, 12, size=2)
+        img[max(cy - hy, 0):cy + hy, max(cx - hx, 0):cx + hx] = rng.choice([120.0, 900.0])
+    # soften to the band limit of the grid (the image samples it near its own resolution)
+    k = np.exp(-0.5 * (np.arange(-3, 4) / 0.8) ** 2)
+    k /= k.sum()
+    img = np.apply_along_axis(lambda r: np.convolve(r, k, mode="same"), 1, img)
+    img = np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, img)
+    return np.clip(img, 0, 1023).astype(np.float32)
