@@ -102,15 +102,35 @@ class Dem:
         return self.grid.source
 
     @property
-    def cell_size_m(self) -> float:
-        """The smaller side of a DEM cell in metres (degrees converted at the grid's centre)."""
+    def max_slope(self) -> float:
+        """Steepest slope (m/m) of the bilinear DEM surface: a bound for safe ray marching.
+
+        Within a cell the bilinear surface's gradient is bounded by its edge differences, so
+        the largest neighbour difference per axis over the cell size bounds it everywhere.
+        """
+        if getattr(self, "_max_slope", None) is None:
+            z = self.grid.data
+            dx_m, dy_m = self._cell_sides_m()
+            gx = np.nanmax(np.abs(np.diff(z, axis=1)), initial=0.0) / dx_m
+            gy = np.nanmax(np.abs(np.diff(z, axis=0)), initial=0.0) / dy_m
+            self._max_slope = float(np.hypot(gx, gy)) + (
+                1e-3 if self.geoid is not None else 0.0)  # geoid slopes are below 1e-3 m/m
+        return self._max_slope
+
+    def _cell_sides_m(self) -> tuple[float, float]:
+        """Smallest cell sides (m) over the grid (for degrees: at the latitude nearest a pole)."""
         t = self.grid.transform
         dx, dy = abs(t.a), abs(t.e)
         if self.grid.crs.is_geographic:
             ny = self.grid.data.shape[0]
-            lat = np.radians(t.f + t.e * ny / 2)
-            return float(min(dx * 111320.0 * np.cos(lat), dy * 110574.0))
-        return float(min(dx, dy))
+            lat = max(abs(t.f), abs(t.f + t.e * ny))
+            return dx * 111320.0 * np.cos(np.radians(min(lat, 89.9))), dy * 110574.0
+        return dx, dy
+
+    @property
+    def cell_size_m(self) -> float:
+        """The smallest side of a DEM cell in metres."""
+        return float(min(self._cell_sides_m()))
 
     def sample(self, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
         """Ellipsoidal height (m) at lon/lat; NaN outside the DEM or in its holes."""

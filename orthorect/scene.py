@@ -8,6 +8,8 @@ offending value -- never a traceback from inside numpy.
 
 from __future__ import annotations
 
+import calendar
+import copy
 import json
 import math
 import os
@@ -159,7 +161,9 @@ class SceneModel:
 
 
 def _show(value: Any) -> str:
-    text = json.dumps(value) if not isinstance(value, np.ndarray) else repr(value)
+    if isinstance(value, np.generic):
+        value = value.item()
+    text = json.dumps(value, default=repr) if not isinstance(value, np.ndarray) else repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -188,9 +192,14 @@ class _Checker:
                 raise self.fail(where, f"unknown key (allowed: {', '.join(sorted(allowed))})")
 
     def number(self, value: Any, path: str, *, positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool | np.bool_) or not isinstance(
+            value, int | float | np.integer | np.floating
+        ):
             raise self.fail(path, f"expected a number, got {_show(value)}")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:
+            raise self.fail(path, f"not a finite number: {_show(value)}") from None
         if not math.isfinite(x):
             raise self.fail(path, f"not a finite number: {_show(value)}")
         if positive and x <= 0:
@@ -198,7 +207,9 @@ class _Checker:
         return x
 
     def integer(self, value: Any, path: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value <= 0:
+        if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) or (
+            value <= 0
+        ):
             raise self.fail(path, f"expected a positive integer, got {_show(value)}")
         return int(value)
 
@@ -208,10 +219,14 @@ class _Checker:
         return value
 
     def array(self, value: Any, path: str, width: int | None = None) -> np.ndarray:
-        """A JSON array of numbers (``width`` None) or of ``width``-number rows, or ``@file.npy``."""
+        """A JSON array of numbers (``width`` None) or of ``width``-number rows, or ``@f.npy``."""
+        origin = ""
         if isinstance(value, str) and value.startswith("@"):
+            origin = f" in {value[1:]!r}"
             value = self._npy(value[1:], path)
         if isinstance(value, np.ndarray):
+            if not np.issubdtype(value.dtype, np.number) or np.iscomplexobj(value):
+                raise self.fail(path, f"array of {value.dtype} values{origin}, expected numbers")
             arr = value.astype(np.float64)
             if width is None and arr.ndim != 1 or width is not None and (
                 arr.ndim != 2 or arr.shape[1] != width
@@ -235,7 +250,8 @@ class _Checker:
         bad = np.argwhere(~np.isfinite(arr))
         if bad.size:
             idx = "".join(f"[{int(k)}]" for k in bad[0])
-            raise self.fail(f"{path}{idx}", f"not a finite number: {arr[tuple(bad[0])]!r}")
+            raise self.fail(f"{path}{idx}",
+                            f"not a finite number: {float(arr[tuple(bad[0])])!r}")
         return arr
 
     def _npy(self, name: str, path: str) -> np.ndarray:
@@ -252,7 +268,7 @@ class _Checker:
             i = int(bad[0]) + 1
             raise self.fail(
                 f"{path}[{i}]",
-                f"times not increasing: {times[i]!r} follows {times[i - 1]!r}",
+                f"times not increasing: {float(times[i])!r} follows {float(times[i - 1])!r}",
             )
 
     def interpolation(self, value: Any, path: str, allowed: tuple[str, ...]) -> Interpolation:
@@ -281,7 +297,8 @@ def _parse_epoch(ck: _Checker, value: Any) -> str:
         raise ck.fail("epoch", f"not an ISO-8601 UTC time: {text!r}")
     y, mo, d, hh, mm = (int(g) for g in m.groups()[:5])
     sec = float(m.group(6))
-    if not (1 <= mo <= 12 and 1 <= d <= 31 and hh < 24 and mm < 60 and sec < 61):
+    if not (1 <= mo <= 12 and 1 <= d <= calendar.monthrange(y, mo)[1] and hh < 24 and mm < 60
+            and sec < 61):
         raise ck.fail("epoch", f"not a valid date/time: {text!r}")
     return text.strip()
 
@@ -359,7 +376,7 @@ def _parse_look(ck: _Checker, raw: Any, samples: int) -> LookAngles:
         big = np.flatnonzero(np.abs(arr) >= math.pi / 2)
         if big.size:
             i = int(big[0])
-            raise ck.fail(f"{p}.{name}[{i}]", f"|angle| >= pi/2 rad: {arr[i]!r}")
+            raise ck.fail(f"{p}.{name}[{i}]", f"|angle| >= pi/2 rad: {float(arr[i])!r}")
     return LookAngles("table", psi_x=psi_x, psi_y=psi_y)
 
 
@@ -368,7 +385,8 @@ def _parse_mounting(ck: _Checker, raw: Any) -> Mounting:
         return Mounting()
     obj = ck.obj(raw, "mounting")
     ck.unknown(obj, {"roll", "pitch", "yaw"}, "mounting")
-    return Mounting(*(ck.number(obj.get(k, 0.0), f"mounting.{k}") for k in ("roll", "pitch", "yaw")))
+    keys = ("roll", "pitch", "yaw")
+    return Mounting(*(ck.number(obj.get(k, 0.0), f"mounting.{k}") for k in keys))
 
 
 def _sign_consistent(q: np.ndarray) -> np.ndarray:
@@ -402,6 +420,8 @@ def _parse_attitude(ck: _Checker, raw: Any) -> Attitude:
                               ("linear", "slerp", "lagrange"))
     if times.size < max(2, interp.order):
         raise ck.fail(f"{p}.times", f"{times.size} samples, {interp.name} needs {interp.order}")
+    # leave unit quaternions bit-exact (a round trip through a file must not move them by 1 ulp)
+    norms = np.where(np.abs(norms - 1.0) <= 8 * np.finfo(np.float64).eps, 1.0, norms)
     return Attitude(frame, times, _sign_consistent(q / norms[:, None]), interp)
 
 
@@ -498,7 +518,7 @@ def from_dict(raw: Any, source: str = "<memory>", base: Path | None = None) -> S
         earth_orientation=_parse_eop(ck, obj.get("earth_orientation")),
         correction=correction,
         sensor=ck.string(sensor, "sensor"),
-        extra=extra,
+        extra=copy.deepcopy(extra),
         source=source,
     )
 
@@ -510,6 +530,9 @@ def load(path: str | os.PathLike) -> SceneModel:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not a UTF-8 text file (is it the image rather than its "
+                         "scene model?)") from None
     try:
         raw = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -575,7 +598,11 @@ def save(scene: SceneModel, path: str | os.PathLike) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        tmp.write_text(json.dumps(to_dict(scene), indent=1) + "\n", encoding="utf-8")
+        try:
+            text = json.dumps(to_dict(scene), indent=1, allow_nan=False)
+        except ValueError as exc:
+            raise SceneError(f"{path}: cannot write a non-finite number ({exc})") from None
+        tmp.write_text(text + "\n", encoding="utf-8")
         os.replace(tmp, path)
     finally:
         if tmp.exists():

@@ -3,8 +3,8 @@
 * :func:`ground_at_height` -- seed 000 eq. 11 (ray ∩ ellipsoid inflated by ``h``) as the first
   guess, then Newton along the ray on the geodetic height until it is within 0.1 mm of ``h``.
 * :func:`intersect_dem` -- march along the ray from above the DEM's maximum to below its minimum
-  in steps no longer than a DEM cell, take the first sign change of ``h_ray − h_dem`` (the visible
-  surface), refine by bisection to 1 mm.
+  in safe steps (never past a crossing, never longer than a DEM cell), take the first sign
+  change of ``h_ray − h_dem`` (the visible surface), refine by bisection to 0.1 mm along the ray.
 * :func:`image_from_ground` -- Newton on the two angle residuals (camera-frame direction of the
   ground point vs. the detector's look direction), 2×2 finite-difference Jacobian, started from an
   affine fit of the scene; converges to 1e-8 px in 3-5 iterations whichever axis is along-track.
@@ -91,48 +91,63 @@ def intersect_dem(model: SensorModel, line: np.ndarray, sample: np.ndarray, dem:
 
 
 def intersect_rays(position: np.ndarray, direction: np.ndarray, dem: Dem,
-                   tol: float = 1e-3) -> np.ndarray:
-    """First crossing of rays ``S + m·v`` with the DEM surface (see :func:`intersect_dem`)."""
+                   tol: float = 1e-4, min_step: float = 0.01, max_iter: int = 20000
+                   ) -> np.ndarray:
+    """First crossing of rays ``S + m·v`` with the DEM surface (see :func:`intersect_dem`).
+
+    The march is *safe*: from a point whose height above the DEM is ``d``, the ray cannot meet
+    the surface before ``d / L`` further along, where ``L = cos θ + G sin θ`` bounds how fast the
+    height excess can shrink (``θ`` the ray's angle from the vertical, ``G`` the steepest slope
+    of the bilinear DEM surface). Steps are ``max(d / L, min_step)`` and never longer than a DEM
+    cell, so no crossing is stepped over unless the ray dips under the surface for less than
+    ``min_step`` (1 cm) -- a fixed step of one cell misses ridges grazed at ±22°. Where the ray is
+    outside the DEM (no height) it steps one cell. The bracketed crossing is then bisected to
+    ``tol`` along the ray.
+    """
+    n = position.shape[0]
     h_top, h_bot = dem.max_height + 1.0, dem.min_height - 1.0
-    _, m_top = ray_at_height(position, direction, np.full(position.shape[:-1], h_top), tol=0.01)
-    _, m_bot = ray_at_height(position, direction, np.full(position.shape[:-1], h_bot), tol=0.01)
-    span = m_bot - m_top
-    n_steps = max(1, int(np.ceil(np.nanmax(span) / dem.cell_size_m)) if span.size else 1)
+    _, m_top = ray_at_height(position, direction, np.full(n, h_top), tol=0.01)
+    _, m_bot = ray_at_height(position, direction, np.full(n, h_bot), tol=0.01)
+    cell = dem.cell_size_m
 
     def excess(m: np.ndarray, sel: np.ndarray | slice = slice(None)) -> np.ndarray:
         p = position[sel] + m[..., None] * direction[sel]
         lon, lat, hp = ecef_to_geodetic(p)
         return hp - dem.sample(lon, lat)
 
-    n = position.shape[0]
-    found = np.zeros(n, dtype=bool)
+    p_top = position + m_top[:, None] * direction
+    lon, lat, _ = ecef_to_geodetic(p_top)
+    cos_t = np.clip(-np.sum(direction * up_vector(lon, lat), axis=-1), 0.0, 1.0)
+    sin_t = np.sqrt(1.0 - cos_t * cos_t)
+    rate = 1.05 * (cos_t + dem.max_slope * sin_t) + 1e-9  # 5 % for curvature and cell shape
+
     lo = np.full(n, np.nan)
     hi = np.full(n, np.nan)
-    m_prev = m_top.copy()
-    d_prev = excess(m_prev)
-    step = span / n_steps
-    for k in range(1, n_steps + 1):
-        todo = np.flatnonzero(~found & np.isfinite(step))
-        if todo.size == 0:
+    m = m_top.copy()
+    d = excess(m)
+    active = np.flatnonzero(np.isfinite(m_top) & np.isfinite(m_bot))
+    for _ in range(max_iter):
+        if active.size == 0:
             break
-        m_k = m_top[todo] + k * step[todo]
-        d_k = excess(m_k, todo)
-        cross = (d_k <= 0) & (d_prev[todo] > 0)
-        idx = todo[cross]
-        found[idx] = True
-        lo[idx], hi[idx] = m_prev[todo][cross], m_k[cross]
-        m_prev[todo], d_prev[todo] = m_k, d_k
-    idx = np.flatnonzero(found)
+        da = d[active]
+        step = np.where(np.isfinite(da), np.clip(da / rate[active], min_step, cell), cell)
+        m_new = m[active] + step
+        d_new = excess(m_new, active)
+        hit = d_new <= 0
+        lo[active[hit]] = m[active[hit]]
+        hi[active[hit]] = m_new[hit]
+        m[active], d[active] = m_new, d_new
+        active = active[~hit & (m_new <= m_bot[active])]
+    idx = np.flatnonzero(np.isfinite(lo))
     a, b = lo[idx], hi[idx]
-    # bisection keeps the first crossing bracketed; 1 mm after log2(cell/1mm) halvings
+    # bisection keeps the first crossing bracketed
     while idx.size and np.max(b - a) > tol:
         mid = 0.5 * (a + b)
         above = excess(mid, idx) > 0
         a = np.where(above, mid, a)
         b = np.where(above, b, mid)
     out = np.full(position.shape, np.nan)
-    m = 0.5 * (a + b)
-    out[idx] = position[idx] + m[:, None] * direction[idx]
+    out[idx] = position[idx] + (0.5 * (a + b))[:, None] * direction[idx]
     return out
 
 

@@ -16,8 +16,8 @@ from ..earth import EarthRotation
 from ..errors import OutOfRangeError
 from ..scene import SceneModel
 from . import interp
-from .los import look_direction, mounting_matrix, quaternion_matrix, time_line
 from .los import line_time as _line_time
+from .los import look_direction, mounting_matrix, quaternion_matrix, time_line
 
 
 class SensorModel:

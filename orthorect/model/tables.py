@@ -9,7 +9,9 @@
 
 What this costs against the direct model is measured by :func:`table_error` (tests report it):
 within a line the platform moves ~2 m and turns ~0.3 µrad, so linear interpolation is off by
-well under a micrometre on the ground.
+about 1e-7 m on the ground -- except in the one line that straddles an attitude sample of a
+``slerp``/``linear`` attitude: the direct model has a kink there (the rate jumps), the table
+does not, and the difference reaches ~3e-9 rad (1.5 mm from 500 km, 6e-4 px).
 """
 
 from __future__ import annotations

@@ -52,18 +52,18 @@ def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneM
     Magnitudes like seed 000 table 1 (tens of metres on the ground from 500 km).
     """
     truth = nominal.copy()
-    d_mount = rng.normal(0.0, [20e-6, 20e-6, 80e-6])
+    d_mount = rng.normal(0.0, [30e-6, 30e-6, 100e-6])
     truth.mounting.roll += d_mount[0]
     truth.mounting.pitch += d_mount[1]
     truth.mounting.yaw += d_mount[2]
-    bias = rng.normal(0.0, 30e-6, 3)
+    bias = rng.normal(0.0, 50e-6, 3)
     rb = _rotvec_matrix(bias)
     q = truth.attitude.quaternions
     truth.attitude.quaternions = matrix_quaternion(quaternion_matrix(q) @ rb)
     la = truth.look_angles
     look: dict = {}
     if la.kind == "table":
-        dpx, dpy = rng.normal(0.0, 15e-6, 2)
+        dpx, dpy = rng.normal(0.0, 20e-6, 2)
         la.psi_x = la.psi_x + dpx
         la.psi_y = la.psi_y + dpy
         look = {"psi_x_bias": dpx, "psi_y_bias": dpy}
@@ -71,7 +71,7 @@ def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneM
         dc = float(rng.normal(0.0, 1.0))
         la.center_sample += dc
         look = {"center_sample_shift": dc}
-    dt = float(rng.choice([-1, 1]) * rng.uniform(0.5e-3, 2e-3))
+    dt = float(rng.choice([-1, 1]) * rng.uniform(1e-3, 3e-3))
     truth.line_time.reference_time += dt
     injected = {
         "mounting": {"roll": d_mount[0], "pitch": d_mount[1], "yaw": d_mount[2]},

@@ -1,4 +1,4 @@
-"""Synthetic terrain (ellipsoidal heights) and a reference texture, both georeferenced in EPSG:4326."""
+"""Synthetic terrain (ellipsoidal heights) and a reference texture, both in EPSG:4326."""
 
 from __future__ import annotations
 

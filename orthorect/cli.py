@@ -1,0 +1,173 @@
+"""The ``orthorect`` command line: a click group, one sub-command per job."""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+
+import click
+
+from .errors import OrthorectError
+
+
+def _load_model(path: str):
+    from .model.sensor import SensorModel
+    from .scene import load
+
+    return SensorModel(load(path))
+
+
+class _Group(click.Group):
+    """Report orthorect's own errors as one line, not a traceback."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except OrthorectError as exc:
+            raise click.ClickException(str(exc)) from None
+
+
+@click.group(cls=_Group)
+@click.version_option(package_name="orthorect")
+def main() -> None:
+    """Orthorectification of pushbroom satellite scenes (rigorous models, OpenCL kernels)."""
+    warnings.filterwarnings("ignore", category=UserWarning, module="erfa")
+    try:
+        import erfa
+
+        warnings.filterwarnings("ignore", category=erfa.ErfaWarning)
+    except (ImportError, AttributeError):  # pragma: no cover
+        pass
+    try:
+        from rasterio.errors import NotGeoreferencedWarning
+
+        warnings.filterwarnings("ignore", category=NotGeoreferencedWarning)
+    except ImportError:  # pragma: no cover
+        pass
+
+
+@main.command()
+@click.argument("outdir", type=click.Path(file_okay=False))
+@click.option("--sensor", default="zy3-nadir", show_default=True,
+              type=click.Choice(["zy3-nadir", "zy3-fore", "zy3-aft", "spot5-hrs-fore",
+                                 "spot5-hrs-aft"]))
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--lines", default=512, show_default=True, type=click.IntRange(16, None))
+@click.option("--samples", default=512, show_default=True, type=click.IntRange(16, None))
+@click.option("--gcps", "n_gcps", default=30, show_default=True, type=click.IntRange(0, None),
+              help="Number of ground control + check points.")
+@click.option("--control", "n_control", default=6, show_default=True,
+              type=click.IntRange(0, None), help="How many of them are control points.")
+@click.option("--gcp-image-sigma", default=0.3, show_default=True, type=float,
+              help="Image measurement noise of the GCPs (px).")
+@click.option("--gcp-ground-sigma", default=0.5, show_default=True, type=float,
+              help="Survey noise of the GCPs (m, each axis).")
+@click.option("--relief", default=None, type=float,
+              help="Terrain relief in m (default: up to 2000 m, limited by the footprint).")
+@click.option("--lon", default=None, type=float, help="Target longitude (deg).")
+@click.option("--lat", default=None, type=float, help="Target latitude (deg).")
+def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gcps: int,
+             n_control: int, gcp_image_sigma: float, gcp_ground_sigma: float,
+             relief: float | None, lon: float | None, lat: float | None) -> None:
+    """Simulate a scene with known truth into OUTDIR.
+
+    Writes scene.json (nominal model), truth.json (with injected errors), dem.tif, texture.tif,
+    image.tif and gcps.csv.
+    """
+    from .simulate import SimulationOptions
+    from .simulate import simulate as run
+
+    opts = SimulationOptions(sensor=sensor, seed=seed, lines=lines, samples=samples,
+                             n_gcps=n_gcps, n_control=n_control,
+                             gcp_image_sigma=gcp_image_sigma,
+                             gcp_ground_sigma=gcp_ground_sigma, relief=relief, lon=lon, lat=lat)
+    summary = run(outdir, opts)
+    inj = summary["injected"]
+    click.echo(f"simulated {sensor} seed {seed}: {lines} x {samples} px, relief "
+               f"{summary['relief_m']:.0f} m, {summary['gcps']} GCPs -> {outdir}")
+    click.echo(f"injected: time offset {inj['time_offset'] * 1e3:+.3f} ms, attitude bias "
+               f"{[round(x * 1e6, 1) for x in inj['attitude_bias_rotvec']]} urad, mounting "
+               f"{ {k: round(v * 1e6, 1) for k, v in inj['mounting'].items()} } urad")
+
+
+@main.command()
+@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.option("--height", default=0.0, show_default=True, type=float,
+              help="Reference height for the footprint and GSD (m, ellipsoidal).")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+def info(model: str, height: float, as_json: bool) -> None:
+    """Size, time span, footprint, ground sample distance and view angles of a scene."""
+    from .info import describe, format_text
+
+    d = describe(_load_model(model), height)
+    click.echo(json.dumps(d, indent=1) if as_json else format_text(d))
+
+
+@main.command()
+@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.option("--to", "to", required=True, type=click.Choice(["ground", "image"]),
+              help="ground: line,sample -> lon,lat,height; image: lon,lat,height -> line,sample.")
+@click.option("--in", "inp", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+              help="Input CSV with a header line ('-' for standard input).")
+@click.option("--out", "out", type=click.Path(dir_okay=False, allow_dash=True), default="-",
+              show_default=True, help="Output CSV ('-' for standard output).")
+@click.option("--dem", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Intersect with this DEM (ellipsoidal heights unless --geoid).")
+@click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Geoid grid (.gtx or GeoTIFF): DEM heights are orthometric.")
+@click.option("--height", type=float, default=None,
+              help="Locate every point at this ellipsoidal height (m).")
+@click.option("--corners", is_flag=True,
+              help="Locate the four corner pixel centres and the centre (no --in needed).")
+def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
+           geoid: str | None, height: float | None, corners: bool) -> None:
+    """Point location with the rigorous model.
+
+    \b
+    orthorect locate truth.json --to ground --in pts.csv --out g.csv --dem dem.tif
+    orthorect locate truth.json --to ground --in pts.csv --height 120
+    orthorect locate truth.json --to image --in ground.csv --out img.csv
+    """
+    from .dem import Dem
+    from .locate_csv import locate_table, read_table, write_table
+    from .rasterio_io import atomic_path
+
+    if dem and height is not None:
+        raise click.UsageError("give either --dem or --height, not both")
+    if geoid and not dem:
+        raise click.UsageError("--geoid needs --dem")
+    m = _load_model(model)
+    if corners:
+        if to != "ground":
+            raise click.UsageError("--corners goes with --to ground")
+        from .info import corners as corner_points
+
+        rows = [[name, f"{ls[0]:.1f}", f"{ls[1]:.1f}"] for name, ls in corner_points(m).items()]
+        text = "point,line,sample\n" + "\n".join(",".join(r) for r in rows) + "\n"
+        if dem is None and height is None:
+            height = 0.0
+        source = "<corners>"
+    elif inp is None:
+        raise click.UsageError("--in is required (or --corners)")
+    elif inp == "-":
+        text, source = sys.stdin.read(), "<stdin>"
+    else:
+        with open(inp, encoding="utf-8") as fh:
+            text, source = fh.read(), inp
+    table = read_table(text, source)
+    d = Dem.open(dem, geoid) if dem else None
+    empty = locate_table(m, table, to, height=height, dem=d)
+    result = "".join(write_table(table))
+    if out == "-":
+        click.echo(result, nl=False)
+    else:
+        with atomic_path(out) as tmp:
+            tmp.write_text(result, encoding="utf-8")
+    if empty:
+        click.echo(f"warning: {empty} of {len(table.rows)} points outside the image or the "
+                   "covered time range (left empty)", err=True)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
