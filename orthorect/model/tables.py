@@ -127,3 +127,35 @@ def table_error(model: SensorModel, tables: Tables, n: int = 2000, h: float = 0.
         "position_max_m": float(np.max(np.linalg.norm(s1 - s2, axis=-1))),
         "angle_max_rad": float(np.max(ang)),
     }
+
+
+class TableModel:
+    """The tables dressed as a sensor model: the numpy twin of what the kernels evaluate.
+
+    It offers what :mod:`orthorect.model.locate` needs (``los``, ``camera_frame``,
+    ``camera_direction``, sizes, covered lines), so ``image_from_ground(TableModel(...), xyz)``
+    is the reference of the exact-inverse kernel and ``intersect_dem`` the one of the ray kernel.
+    """
+
+    def __init__(self, model: SensorModel, tables: Tables | None = None):
+        self.model = model
+        self.tables = tables or Tables.from_model(model)
+        lt = self.tables.lines
+        self.lines, self.samples = model.lines, model.samples
+        self.covered_lines = (float(lt.first_line), float(lt.first_line + lt.n - 1))
+        self.scene = model.scene
+
+    def los(self, line: np.ndarray, sample: np.ndarray,
+            extrapolate: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        return self.tables.los(line, sample)
+
+    def camera_frame(self, line: np.ndarray, xyz: np.ndarray) -> np.ndarray:
+        s, r = self.tables.lines.at(line)
+        return np.einsum("...ji,...j->...i", r, xyz - s)
+
+    def camera_direction(self, line: np.ndarray, sample: np.ndarray) -> np.ndarray:
+        return self.tables.detectors.direction(line, sample)
+
+    def line_covered(self, line: np.ndarray) -> np.ndarray:
+        lo, hi = self.covered_lines
+        return (line >= lo) & (line <= hi)

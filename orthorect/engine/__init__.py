@@ -1,0 +1,1 @@
+"""The OpenCL engine: device and programs, tile planning, the ortho driver, numpy twins."""
