@@ -1,2 +1,67 @@
-/* placeholder: filled in below */
+/* Orthorectification coordinates of a tile: for every output pixel the source (line, sample).
+ *
+ * ortho_exact: ground point of the pixel (ground.cl) then the exact inverse (inverse.cl).
+ * ortho_grid:  the exact inverse sampled on a 3-D grid (tile x, tile y, K heights spanning the
+ *              tile's DEM range), interpolated per pixel: bilinear in x, y and Lagrange through
+ *              the K levels at the pixel's own DEM height.
+ * numpy twins: orthorect.engine.reference.ortho_exact / ortho_grid. */
 #include "common.h"
+
+inline double2 pixel_exact(const ground_grid *gg, const line_table *lt, const detector_table *dt,
+                           __constant const double *guess, double tol, int max_iter,
+                           double limit, double px, double py) {
+    double3 g = pixel_geodetic(gg, px, py);
+    if (!isfinite(g.z)) return (double2)(NAN, NAN);
+    double3 p = geodetic_to_ecef(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
+    return inverse_exact(lt, dt, guess, p, tol, max_iter, limit);
+}
+
+/* all pixels of the tile, or only those listed in idx (n_idx > 0) */
+__kernel void ortho_exact(__global double *out, int width, int height,
+                          __global const int *idx, int n_idx, GROUND_ARGS, TABLE_ARGS) {
+    int i = get_global_id(0);
+    int n = n_idx > 0 ? n_idx : width * height;
+    if (i >= n) return;
+    int pix = n_idx > 0 ? idx[i] : i;
+    GROUND_SETUP
+    TABLE_SETUP
+    double2 ls = pixel_exact(&gg, &lt, &dt, guess, tol, max_iter, limit, (double)(pix % width),
+                             (double)(pix / width));
+    out[2 * i] = ls.x;
+    out[2 * i + 1] = ls.y;
+}
+
+/* grid: K levels x gy x gx nodes x 2 (line, sample); node (j, i) at tile pixel (i*gstep, j*gstep);
+ * levels h_k = h0 + k*dh. heights: per pixel (from tile_geodetic, n x 3, h at [3i+2]). */
+__kernel void ortho_grid(__global double *out, int width, int height,
+                         __global const double *geo, __global const double *grid, int gx,
+                         int gy, int levels, double gstep, double h0, double dh) {
+    int i = get_global_id(0);
+    if (i >= width * height) return;
+    double h = geo[3 * i + 2];
+    if (!isfinite(h)) {
+        out[2 * i] = NAN;
+        out[2 * i + 1] = NAN;
+        return;
+    }
+    double fx = (double)(i % width) / gstep, fy = (double)(i / width) / gstep;
+    int ix = clamp((int)floor(fx), 0, gx - 2);
+    int iy = clamp((int)floor(fy), 0, gy - 2);
+    double ax = fx - ix, ay = fy - iy;
+    double w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+    double t = levels > 1 ? (h - h0) / dh : 0.0;
+    double l = 0.0, s = 0.0;
+    for (int k = 0; k < levels; k++) {
+        double w = 1.0; /* Lagrange weight of level k at t */
+        for (int m = 0; m < levels; m++)
+            if (m != k) w *= (t - m) / (double)(k - m);
+        __global const double *q = grid + 2 * ((k * gy + iy) * gx + ix);
+        __global const double *q1 = q + 2 * gx;
+        double lk = w00 * q[0] + w01 * q[2] + w10 * q1[0] + w11 * q1[2];
+        double sk = w00 * q[1] + w01 * q[3] + w10 * q1[1] + w11 * q1[3];
+        l += w * lk;
+        s += w * sk;
+    }
+    out[2 * i] = l;
+    out[2 * i + 1] = s;
+}

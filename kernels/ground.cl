@@ -1,2 +1,46 @@
-/* placeholder: filled in below */
+/* Output pixel -> geodetic -> ECEF, from coarse grids computed by pyproj on the host (the
+ * kernels never call PROJ). numpy twin: orthorect.engine.reference.pixel_ground.
+ *
+ * Coarse grids (rows x cols doubles, node (i, j) at tile pixel (j*step, i*step)): lon, lat
+ * (degrees), the DEM cell coordinates drow, dcol of the same points (in the DEM window), and the
+ * geoid undulation (metres, zeros when the DEM is ellipsoidal). */
 #include "common.h"
+
+typedef struct {
+    __global const double *lon, *lat, *drow, *dcol, *geoid;
+    int cols, rows;
+    double step;
+    __global const float *dem;
+    int dem_rows, dem_cols, bicubic;
+} ground_grid;
+
+/* geodetic lon, lat (degrees) and ellipsoidal height (m; NaN outside the DEM or in a hole) */
+inline double3 pixel_geodetic(const ground_grid *g, double px, double py) {
+    double lon = coarse_bilinear(g->lon, g->cols, g->rows, g->step, px, py);
+    double lat = coarse_bilinear(g->lat, g->cols, g->rows, g->step, px, py);
+    double r = coarse_bilinear(g->drow, g->cols, g->rows, g->step, px, py);
+    double c = coarse_bilinear(g->dcol, g->cols, g->rows, g->step, px, py);
+    double n = coarse_bilinear(g->geoid, g->cols, g->rows, g->step, px, py);
+    double h = dem_sample(g->dem, g->dem_rows, g->dem_cols, r, c, g->bicubic) + n;
+    return (double3)(lon, lat, h);
+}
+
+#define GROUND_ARGS                                                                           \
+    __global const double *g_lon, __global const double *g_lat, __global const double *g_drow, \
+        __global const double *g_dcol, __global const double *g_geoid, int g_cols, int g_rows, \
+        double g_step, __global const float *dem, int dem_rows, int dem_cols, int bicubic
+
+#define GROUND_SETUP                                                                   \
+    ground_grid gg = {g_lon, g_lat, g_drow, g_dcol, g_geoid, g_cols, g_rows, g_step, dem, \
+                      dem_rows, dem_cols, bicubic};
+
+/* per pixel of a width x height tile: lon, lat, h (n x 3) */
+__kernel void tile_geodetic(__global double *out, int width, int height, GROUND_ARGS) {
+    int i = get_global_id(0);
+    if (i >= width * height) return;
+    GROUND_SETUP
+    double3 g = pixel_geodetic(&gg, (double)(i % width), (double)(i / width));
+    out[3 * i] = g.x;
+    out[3 * i + 1] = g.y;
+    out[3 * i + 2] = g.z;
+}

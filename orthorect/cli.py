@@ -169,5 +169,90 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
                    "covered time range (left empty)", err=True)
 
 
+def _parse_co(values: tuple[str, ...]) -> dict:
+    out = {}
+    for v in values:
+        if "=" not in v:
+            raise click.BadParameter(f"expected KEY=VALUE, got {v!r}", param_hint="--co")
+        k, val = v.split("=", 1)
+        out[k.strip().upper()] = val.strip()
+    return out
+
+
+@main.command()
+@click.argument("image", type=click.Path(exists=True, dir_okay=False))
+@click.option("--model", "model", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="Scene model (orthorect-scene/1 JSON).")
+@click.option("--dem", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="DEM (ellipsoidal heights unless --geoid).")
+@click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Geoid grid (.gtx or GeoTIFF): the DEM heights are orthometric.")
+@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
+              help="Output GeoTIFF.")
+@click.option("--crs", default="utm", show_default=True,
+              help="Output CRS: utm (zone of the scene centre) or anything pyproj parses.")
+@click.option("--res", type=float, default=None,
+              help="Output resolution in CRS units (default: the GSD, rounded).")
+@click.option("--bounds", type=float, nargs=4, default=None, metavar="W S E N",
+              help="Output bounds in the output CRS (default: the footprint on the DEM).")
+@click.option("--resampling", default="bilinear", show_default=True,
+              type=click.Choice(["nearest", "bilinear", "bicubic", "lanczos"]))
+@click.option("--mode", default="grid", show_default=True, type=click.Choice(["grid", "exact"]),
+              help="grid: 3-D inverse grid with a measured error; exact: Newton per pixel.")
+@click.option("--tolerance", default=0.01, show_default=True, type=float,
+              help="Grid mode: largest interpolation error allowed (px), measured per tile.")
+@click.option("--nodata", type=float, default=None,
+              help="Output nodata (default 0 for integers, NaN for floats).")
+@click.option("--co", "co", multiple=True, metavar="KEY=VALUE",
+              help="GeoTIFF creation option (repeatable), e.g. --co COMPRESS=DEFLATE.")
+@click.option("--cog", is_flag=True, help="Write a Cloud Optimized GeoTIFF.")
+@click.option("--tile", default=512, show_default=True, type=click.IntRange(16, 4096),
+              help="Output tile size (px).")
+@click.option("--dem-resampling", default="bilinear", show_default=True,
+              type=click.Choice(["bilinear", "bicubic"]))
+@click.option("--device", default=None,
+              help="OpenCL device: P:D or a name substring (default: ORTHORECT_DEVICE).")
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Write the run report (JSON) here.")
+@click.option("--quiet", is_flag=True, help="No progress bar, no summary.")
+def ortho(image, model, dem, geoid, out, crs, res, bounds, resampling, mode, tolerance,
+          nodata, co, cog, tile, dem_resampling, device, report, quiet) -> None:
+    """Orthorectify IMAGE with its rigorous MODEL onto DEM into a map-projected GeoTIFF.
+
+    \b
+    orthorect ortho image.tif --model truth.json --dem dem.tif --out ortho.tif
+    orthorect ortho image.tif --model scene.json --dem srtm.tif --geoid egm96_15.gtx \\
+        --out ortho.tif --crs EPSG:32631 --res 2 --resampling bicubic --co COMPRESS=DEFLATE
+    """
+    from .engine.ortho import OrthoOptions, orthorectify
+    from .engine.plan import OutputGrid  # noqa: F401  (import errors early)
+
+    opts = OrthoOptions(crs=crs, res=res, bounds=tuple(bounds) if bounds else None,
+                        resampling=resampling, mode=mode, tolerance=tolerance, nodata=nodata,
+                        creation_options=_parse_co(co), cog=cog, device=device, tile=tile,
+                        dem_bicubic=dem_resampling == "bicubic", quiet=quiet)
+    progress = None
+    if not quiet and sys.stderr.isatty():
+        def progress(done: int, total: int) -> None:
+            width = 30
+            k = int(width * done / max(total, 1))
+            sys.stderr.write(f"\rortho [{'#' * k}{'.' * (width - k)}] {done}/{total} tiles")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+    rep = orthorectify(image, model, dem, out, opts, geoid=geoid, progress=progress)
+    if report:
+        from .rasterio_io import atomic_path
+
+        with atomic_path(report) as tmp:
+            tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    if not quiet:
+        err = rep["grid_error_max_px"]
+        click.echo(f"{out}: {rep['width']} x {rep['height']} px at {rep['res']:g} "
+                   f"({rep['crs']}), {rep['tiles']} tiles, {rep['seconds']:.2f} s, "
+                   f"{rep['mpx_per_s']:.2f} Mpx/s" + (f", grid error max {err:.4f} px"
+                                                        if err is not None else ""))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -15,7 +15,7 @@ from importlib import resources
 
 from ..errors import OrthorectError
 
-KERNEL_FILES = ("common.h", "ground.cl", "dem.cl", "inverse.cl", "grid3d.cl", "ray.cl",
+KERNEL_FILES = ("common.h", "dem.cl", "ground.cl", "inverse.cl", "grid3d.cl", "ray.cl",
                 "resample.cl")
 INSTALL_HINT = (
     "No OpenCL platform found. Install PoCL, the portable CPU implementation: "

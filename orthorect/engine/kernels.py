@@ -68,3 +68,74 @@ def inverse_points(dev: DeviceTables, xyz: np.ndarray, tol: float = 1e-8) -> np.
                                *dev.args(tol))
     cl.enqueue_copy(eng.queue, out, b_out)
     return out.reshape(xyz.shape[:-1] + (2,))
+
+
+class TileKernels:
+    """The per-tile geometry kernels (ground.cl, grid3d.cl) with the DEM resident on the device."""
+
+    def __init__(self, tables: DeviceTables, dem_values: np.ndarray, bicubic: bool = False):
+        import pyopencl as cl
+
+        self.t = tables
+        self.eng = tables.engine
+        z = np.ascontiguousarray(dem_values, dtype=np.float32)
+        self.dem_shape = z.shape
+        self.dem_buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_ONLY
+                                 | cl.mem_flags.COPY_HOST_PTR, hostbuf=z)
+        self.bicubic = bicubic
+
+    def _buf(self, a: np.ndarray, dtype=np.float64):
+        import pyopencl as cl
+
+        a = np.ascontiguousarray(a, dtype=dtype)
+        return cl.Buffer(self.eng.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                         hostbuf=a)
+
+    def ground_args(self, cg) -> list:
+        return [self._buf(cg.lon), self._buf(cg.lat), self._buf(cg.drow), self._buf(cg.dcol),
+                self._buf(cg.geoid), np.int32(cg.cols), np.int32(cg.rows),
+                np.float64(cg.step), self.dem_buf, np.int32(self.dem_shape[0]),
+                np.int32(self.dem_shape[1]), np.int32(1 if self.bicubic else 0)]
+
+    def geodetic(self, cg, height: int, width: int) -> tuple[object, np.ndarray]:
+        """lon, lat, h of every tile pixel: (device buffer, host array (height, width, 3))."""
+        import pyopencl as cl
+
+        n = height * width
+        out = np.empty((n, 3))
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, out.nbytes)
+        self.eng.program.tile_geodetic(self.eng.queue, (n,), None, buf, np.int32(width),
+                                       np.int32(height), *self.ground_args(cg))
+        cl.enqueue_copy(self.eng.queue, out, buf)
+        return buf, out.reshape(height, width, 3)
+
+    def exact(self, cg, height: int, width: int, idx: np.ndarray | None = None,
+              tol: float = 1e-8) -> np.ndarray:
+        """(line, sample) of every tile pixel (or of the flat pixel indices ``idx``)."""
+        import pyopencl as cl
+
+        n = height * width if idx is None else idx.size
+        out = np.empty((n, 2))
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.WRITE_ONLY, out.nbytes)
+        ib = self._buf(np.zeros(1) if idx is None else idx, dtype=np.int32)
+        self.eng.program.ortho_exact(self.eng.queue, (n,), None, buf, np.int32(width),
+                                     np.int32(height), ib, np.int32(0 if idx is None else n),
+                                     *self.ground_args(cg), *self.t.args(tol))
+        cl.enqueue_copy(self.eng.queue, out, buf)
+        return out if idx is not None else out.reshape(height, width, 2)
+
+    def grid(self, geo_buf, height: int, width: int, nodes: np.ndarray, gstep: float,
+             h0: float, dh: float) -> np.ndarray:
+        """(line, sample) of every tile pixel from the 3-D grid ``nodes`` (K, gy, gx, 2)."""
+        import pyopencl as cl
+
+        k, gy, gx, _ = nodes.shape
+        n = height * width
+        out = np.empty((n, 2))
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.WRITE_ONLY, out.nbytes)
+        self.eng.program.ortho_grid(self.eng.queue, (n,), None, buf, np.int32(width),
+                                    np.int32(height), geo_buf, self._buf(nodes), np.int32(gx),
+                                    np.int32(gy), np.int32(k), np.float64(gstep),
+                                    np.float64(h0), np.float64(dh))
+        cl.enqueue_copy(self.eng.queue, out, buf)
+        return out.reshape(height, width, 2)

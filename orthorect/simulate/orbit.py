@@ -145,7 +145,9 @@ def make_scene(sensor: Sensor, rng: np.random.Generator, lines: int, samples: in
         # with u = (-tan psi_y, tan psi_x, -1), a step of tan psi_y turns the line of sight by
         # only cos(psi_x) of it across track: scale so that one detector spans gsd_across
         ifov = sensor.gsd_across / slant / np.cos(view)
-        x = (np.arange(samples) - centre) / max(centre, 1.0)  # -1 .. 1
+        # field position on the full detector array (the image is its centre part): -1 .. 1 at
+        # the array ends, so the lens curvature per pixel is that of the real camera
+        x = (np.arange(samples) - centre) / (sensor.detectors / 2.0)
         psi_y = -np.arctan((np.arange(samples) - centre) * ifov) + 2e-5 * x**2
         psi_x = view + 1.5e-5 * x**2 - 3e-6 * x
         look = LookAngles("table", psi_x=psi_x, psi_y=psi_y)

@@ -1,0 +1,336 @@
+"""The ortho driver: plan the output, then per tile: ground → inverse location → resample → write.
+
+Per tile (``--tile`` px square):
+
+1. coarse pyproj grids of lon/lat and DEM cell coordinates (plan.py);
+2. ``tile_geodetic`` (ground.cl): lon, lat, DEM height of every output pixel;
+3. ``--mode exact``: ``ortho_exact`` (grid3d.cl + inverse.cl) inverts every pixel;
+   ``--mode grid``: the exact inverse on a 3-D grid of nodes (x, y, K heights spanning the tile's
+   DEM range), ``ortho_grid`` interpolates per pixel with its own height; the achieved error is
+   measured against ``ortho_exact`` at sampled pixels of every tile and the grid refined until it
+   is within ``--tolerance``;
+4. the source window (bounding box of the coordinates + the resampling kernel's support) is read
+   with rasterio in a reader thread while the next tile computes, resampled (resample.cl) and
+   written by a writer thread. Memory is bounded by the tile size.
+
+The output is written to a temporary name and renamed at the end: an interrupted run leaves no
+output file.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import math
+import os
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import rasterio
+from rasterio.windows import Window
+
+from ..dem import Dem
+from ..earth import ecef_to_geodetic, geodetic_to_ecef
+from ..errors import OrthorectError
+from ..info import describe
+from ..model.locate import intersect_dem
+from ..model.sensor import SensorModel
+from ..model.tables import TableModel, Tables, detector_table, line_table
+from ..rasterio_io import atomic_path
+from ..scene import load
+from .device import get_engine
+from .kernels import DeviceTables, TileKernels, inverse_points
+from .plan import (
+    LONLAT,
+    CoarseGrids,
+    Geodesy,
+    OutputGrid,
+    coarse_grids,
+    default_resolution,
+    parse_crs,
+)
+
+
+class OrthoError(OrthorectError, ValueError):
+    pass
+
+
+@dataclass
+class OrthoOptions:
+    crs: str = "utm"
+    res: float | None = None
+    bounds: tuple[float, float, float, float] | None = None  # in the output CRS
+    resampling: str = "bilinear"
+    mode: str = "grid"  # grid | exact
+    tolerance: float = 0.01  # px, grid mode
+    nodata: float | None = None
+    creation_options: dict = field(default_factory=dict)
+    cog: bool = False
+    device: str | None = None
+    tile: int = 512
+    dem_bicubic: bool = False
+    error_samples: int = 64  # sampled pixels per tile for the grid error
+    quiet: bool = True
+
+
+@dataclass
+class TileReport:
+    row: int
+    col: int
+    height: int
+    width: int
+    grid_step: float | None = None
+    levels: int | None = None
+    err_max_px: float | None = None
+    err_rms_px: float | None = None
+
+
+def _footprint(model: SensorModel, dem: Dem, n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """lon/lat of the image border located on the DEM."""
+    lm, sm = model.lines - 1.0, model.samples - 1.0
+    t = np.linspace(0, 1, n)
+    ll = np.concatenate([t * lm, np.full(n, lm), (1 - t) * lm, np.zeros(n)])
+    ss = np.concatenate([np.zeros(n), t * sm, np.full(n, sm), (1 - t) * sm])
+    p = intersect_dem(model, ll, ss, dem, extrapolate=True)
+    if not np.all(np.isfinite(p)):
+        bad = int(np.sum(~np.isfinite(p[:, 0])))
+        w, s, e, nn = _dem_bounds(dem)
+        raise OrthoError(f"{dem.source}: the DEM does not cover the image footprint ({bad} of "
+                         f"{ll.size} border rays miss it; DEM spans lon {w:.5f}..{e:.5f}, "
+                         f"lat {s:.5f}..{nn:.5f})")
+    lon, lat, _ = ecef_to_geodetic(p)
+    return lon, lat
+
+
+def _dem_bounds(dem: Dem) -> tuple[float, float, float, float]:
+    t = dem.grid.transform
+    ny, nx = dem.grid.data.shape
+    x0, x1 = t.c, t.c + t.a * nx
+    y0, y1 = t.f + t.e * ny, t.f
+    return min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1)
+
+
+def plan_output(model: SensorModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
+    """Output grid: CRS (utm by default), resolution (the GSD rounded), bounds (footprint)."""
+    lon, lat = _footprint(model, dem)
+    crs = parse_crs(opts.crs, float(np.mean(lon)), float(np.mean(lat)))
+    if opts.res is not None:
+        if not opts.res > 0:
+            raise OrthoError(f"--res must be > 0, got {opts.res}")
+        res = float(opts.res)
+    else:
+        d = describe(model, height=float(np.nanmedian(dem.grid.data)))
+        res = default_resolution(d["gsd_across_m"], d["gsd_along_m"])
+        if crs.is_geographic:
+            res = res / 111320.0
+    if opts.bounds is not None:
+        bounds = opts.bounds
+    else:
+        from pyproj import Transformer
+
+        x, y = Transformer.from_crs(LONLAT, crs, always_xy=True).transform(lon, lat)
+        bounds = (float(np.min(x)), float(np.min(y)), float(np.max(x)), float(np.max(y)))
+    return OutputGrid.from_bounds(crs, bounds, res)
+
+
+class _Source:
+    """Reads source windows (all bands) from the raw image, one handle per thread."""
+
+    def __init__(self, path: str):
+        self.path = path
+        self._local = threading.local()
+
+    def read(self, row0: int, col0: int, rows: int, cols: int) -> np.ndarray:
+        ds = getattr(self._local, "ds", None)
+        if ds is None:
+            ds = self._local.ds = rasterio.open(self.path)
+        return ds.read(window=Window(col0, row0, cols, rows))
+
+
+def _grid_nodes(kern: TileKernels, geo: Geodesy, row0: int, col0: int, height: int,
+                width: int, step: float, heights: np.ndarray) -> np.ndarray:
+    gx = max(2, int(math.ceil((width - 1) / step)) + 1)
+    gy = max(2, int(math.ceil((height - 1) / step)) + 1)
+    jj, ii = np.meshgrid(np.arange(gx) * step, np.arange(gy) * step)
+    lon, lat = geo.lonlat(row0 + ii, col0 + jj)
+    xyz = geodetic_to_ecef(lon[None], lat[None], heights[:, None, None])
+    return inverse_points(kern.t, xyz)
+
+
+def tile_coords(kern: TileKernels, geo: Geodesy, cg: CoarseGrids, tile: tuple[int, int, int, int],
+                opts: OrthoOptions, rng: np.random.Generator
+                ) -> tuple[np.ndarray, TileReport]:
+    """Source (line, sample) of every pixel of a tile, and what the grid achieved."""
+    row0, col0, height, width = tile
+    rep = TileReport(row0, col0, height, width)
+    geo_buf, g = kern.geodetic(cg, height, width)
+    if opts.mode == "exact":
+        return kern.exact(cg, height, width), rep
+    h = g[..., 2]
+    finite = np.isfinite(h)
+    if not np.any(finite):
+        return np.full((height, width, 2), np.nan), rep
+    h0, h1 = float(np.min(h[finite])) - 1.0, float(np.max(h[finite])) + 1.0
+    step = float(min(64, max(height, width) - 1 or 1))
+    levels = 2 if h1 - h0 < 50 else 3
+    n = min(opts.error_samples, int(finite.sum()))
+    idx = rng.choice(np.flatnonzero(finite.ravel()), size=n, replace=False).astype(np.int32)
+    exact = kern.exact(cg, height, width, idx=idx)
+    ok = np.all(np.isfinite(exact), axis=1)
+    for _ in range(8):
+        hs = np.linspace(h0, h1, levels)
+        nodes = _grid_nodes(kern, geo, row0, col0, height, width, step, hs)
+        dh = (h1 - h0) / (levels - 1)
+        coords = kern.grid(geo_buf, height, width, nodes, step, h0, dh)
+        got = coords.reshape(-1, 2)[idx]
+        e = np.hypot(*(got[ok] - exact[ok]).T) if np.any(ok) else np.zeros(1)
+        rep.grid_step, rep.levels = step, levels
+        rep.err_max_px = float(np.max(e))
+        rep.err_rms_px = float(np.sqrt(np.mean(e * e)))
+        if rep.err_max_px <= opts.tolerance or step <= 4:
+            break
+        # refine the dimension that helps: height levels are cheap, try them first
+        if levels < 5:
+            levels += 1
+        else:
+            step = max(4.0, step / 2)
+    return coords, rep
+
+
+def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorModel,
+                 dem: str | os.PathLike | Dem, out: str | os.PathLike,
+                 opts: OrthoOptions | None = None, geoid: str | None = None,
+                 progress=None) -> dict:
+    """Orthorectify ``image`` through ``model`` onto ``dem`` into the GeoTIFF ``out``.
+
+    Returns a report: output grid, timings, throughput, grid error per tile and overall.
+    """
+    from .resample import METHODS, resample, support_margin, to_dtype
+
+    opts = opts or OrthoOptions()
+    t_start = time.perf_counter()
+    if opts.mode not in ("grid", "exact"):
+        raise OrthoError(f"--mode must be grid or exact, got {opts.mode!r}")
+    if opts.resampling not in METHODS:
+        raise OrthoError(f"--resampling {opts.resampling!r}: expected one of {list(METHODS)}")
+    sm = model if isinstance(model, SensorModel) else SensorModel(load(model))
+    d = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
+    with rasterio.open(image) as src:
+        if (src.height, src.width) != (sm.lines, sm.samples):
+            raise OrthoError(f"{image}: image is {src.height} lines x {src.width} samples but "
+                             f"the model {sm.scene.source} says {sm.lines} x {sm.samples}")
+        bands, dtype, src_nodata = src.count, src.dtypes[0], src.nodata
+    grid = plan_output(sm, d, opts)
+    nodata = opts.nodata
+    if nodata is None:
+        nodata = float("nan") if np.issubdtype(np.dtype(dtype), np.floating) else 0.0
+
+    tm = TableModel(sm, Tables(line_table(sm, margin=256), detector_table(sm)))
+    eng = get_engine(opts.device)
+    dev = DeviceTables.upload(tm, eng)
+    kern = TileKernels(dev, d.grid.data, bicubic=opts.dem_bicubic)
+    geo = Geodesy(grid, d)
+    method = opts.resampling
+    margin = support_margin(method) + 1
+    profile = {
+        "driver": "GTiff", "width": grid.width, "height": grid.height, "count": bands,
+        "dtype": dtype, "crs": grid.crs.to_wkt(), "transform": grid.transform,
+        "nodata": nodata, "tiled": True, "blockxsize": 512, "blockysize": 512,
+        "BIGTIFF": "IF_SAFER",
+    }
+    profile.update({k.lower() if k.lower() in ("compress", "tiled") else k: v
+                    for k, v in opts.creation_options.items()})
+    tiles = grid.tiles(opts.tile)
+    reports: list[TileReport] = []
+    rng = np.random.default_rng(0)
+    source = _Source(str(image))
+    t_kernel = 0.0
+    out = Path(out)
+    final = out
+    with atomic_path(out) as tmp:
+        with rasterio.open(tmp, "w", **profile) as dst, \
+                cf.ThreadPoolExecutor(1) as reader, cf.ThreadPoolExecutor(1) as writer:
+            pending = None
+            writes = []
+
+            def finish(job) -> None:
+                nonlocal t_kernel
+                (r0, c0, hh, ww), coords, win, fut = job
+                data = fut.result() if fut is not None else None
+                t0 = time.perf_counter()
+                if data is None:
+                    vals = np.full((bands, hh, ww), nodata, dtype=np.float32)
+                else:
+                    vals = resample(data, win[0], win[1], sm.lines, sm.samples, coords, method,
+                                    src_nodata, nodata, engine=eng)
+                t_kernel += time.perf_counter() - t0
+                block = to_dtype(vals, dtype, nodata).reshape(bands, hh, ww)
+                writes.append(writer.submit(dst.write, block, window=Window(c0, r0, ww, hh)))
+
+            for done, tile in enumerate(tiles, start=1):
+                r0, c0, hh, ww = tile
+                t0 = time.perf_counter()
+                cg = coarse_grids(geo, r0, c0, hh, ww)
+                coords, rep = tile_coords(kern, geo, cg, tile, opts, rng)
+                t_kernel += time.perf_counter() - t0
+                reports.append(rep)
+                fin = np.isfinite(coords[..., 0]) & np.isfinite(coords[..., 1])
+                inside = fin & (coords[..., 0] >= -0.5) & (coords[..., 0] <= sm.lines - 0.5) \
+                    & (coords[..., 1] >= -0.5) & (coords[..., 1] <= sm.samples - 0.5)
+                fut, win = None, (0, 0)
+                if np.any(inside):
+                    cl_ = coords[..., 0][inside]
+                    cs_ = coords[..., 1][inside]
+                    a0 = max(0, int(math.floor(cl_.min())) - margin)
+                    a1 = min(sm.lines, int(math.ceil(cl_.max())) + margin + 1)
+                    b0 = max(0, int(math.floor(cs_.min())) - margin)
+                    b1 = min(sm.samples, int(math.ceil(cs_.max())) + margin + 1)
+                    win = (a0, b0)
+                    fut = reader.submit(source.read, a0, b0, a1 - a0, b1 - b0)
+                coords = np.where(inside[..., None], coords, np.nan)
+                if pending is not None:
+                    finish(pending)
+                pending = (tile, coords, win, fut)
+                if progress is not None:
+                    progress(done, len(tiles))
+            if pending is not None:
+                finish(pending)
+            for w in writes:
+                w.result()
+            errs = [r.err_max_px for r in reports if r.err_max_px is not None]
+            rms = [r.err_rms_px for r in reports if r.err_rms_px is not None]
+            summary = {
+                "mode": opts.mode, "resampling": method,
+                "tolerance_px": opts.tolerance if opts.mode == "grid" else None,
+                "grid_error_max_px": max(errs) if errs else None,
+                "grid_error_rms_px": float(np.sqrt(np.mean(np.square(rms)))) if rms else None,
+                "model": str(sm.scene.source), "dem": d.source, "device": eng.name,
+            }
+            dst.update_tags(ORTHORECT=json.dumps(summary),
+                            ORTHORECT_GRID_ERROR_MAX_PX=str(summary["grid_error_max_px"]))
+        if opts.cog:
+            from rasterio.shutil import copy as rio_copy
+
+            cog_tmp = tmp.with_name(tmp.name + ".cog")
+            try:
+                rio_copy(tmp, cog_tmp, driver="COG", **{k: v for k, v in
+                                                         opts.creation_options.items()})
+                os.replace(cog_tmp, tmp)
+            finally:
+                if cog_tmp.exists():
+                    cog_tmp.unlink()
+    elapsed = time.perf_counter() - t_start
+    npx = grid.width * grid.height
+    return {
+        "output": str(final),
+        "crs": grid.crs.to_string(), "res": grid.res, "width": grid.width,
+        "height": grid.height, "bounds": [grid.west, grid.north - grid.height * grid.res,
+                                          grid.west + grid.width * grid.res, grid.north],
+        "tiles": len(tiles), "seconds": elapsed, "mpx_per_s": npx / elapsed / 1e6,
+        "kernel_seconds": t_kernel, "kernel_mpx_per_s": npx / max(t_kernel, 1e-9) / 1e6,
+        **summary,
+        "tile_reports": [asdict(r) for r in reports],
+    }
