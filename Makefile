@@ -13,10 +13,17 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -e '.[dev]'
 	touch $(STAMP)
 
+# The main job on the built-in simulated scene: simulate a ZY-3 nadir scene, orthorectify it with
+# the true model, compare the ortho with the reference texture, write the ortho and a report.
 demo: $(STAMP)
-	$(BIN)/orthorect simulate $(DEMO) --sensor zy3-nadir --seed 1
+	$(BIN)/orthorect simulate $(DEMO) --sensor zy3-nadir --seed 1 --lines 1024 --samples 1024
 	$(BIN)/orthorect info $(DEMO)/truth.json
 	$(BIN)/orthorect locate $(DEMO)/truth.json --to ground --corners --dem $(DEMO)/dem.tif
+	$(BIN)/orthorect ortho $(DEMO)/image.tif --model $(DEMO)/truth.json --dem $(DEMO)/dem.tif \
+		--out $(DEMO)/ortho.tif --report $(DEMO)/ortho-report.json
+	$(BIN)/orthorect compare $(DEMO)/ortho.tif $(DEMO)/texture.tif \
+		--report $(DEMO)/accuracy-report.json
+	@echo "ortho: $(DEMO)/ortho.tif  reports: $(DEMO)/ortho-report.json $(DEMO)/accuracy-report.json"
 
 test: $(STAMP)
 	$(BIN)/ruff check orthorect tests bench

@@ -1,2 +1,134 @@
-/* placeholder: filled in below */
+/* Image resampling at fractional (line, sample): nearest, bilinear, bicubic (Keys cubic
+ * convolution, a = -0.5, 4x4) and Lanczos-3 (6x6, sinc(x) sinc(x/3), weights normalised to 1).
+ * numpy twin: orthorect.engine.reference.resample; host wrapper: orthorect.engine.resample.
+ *
+ * Coordinates are full-image (line, sample), 0-based, integers at pixel centres. A point is inside
+ * the image when -0.5 <= line <= img_lines - 0.5 (same for samples); outside, or NaN, gives
+ * dst_nodata in every band. Neighbours beyond the image edge are clamped to the edge pixel, then
+ * to the window [row0, row0 + src_rows) x [col0, col0 + src_cols) that `src` holds (the host
+ * checks that the window covers the support, so the second clamp is a safety net only).
+ * Along an axis whose fraction is exactly 0 only the centre tap is used (every kernel here is
+ * interpolating: the other taps have weight 0), otherwise every tap of the support is. A used tap
+ * that is a source nodata pixel makes that band's result dst_nodata. Weights and sums in double. */
 #include "common.h"
+
+#define RESAMPLE_MAX_TAPS 6
+
+/* Keys cubic convolution kernel, a = -0.5 */
+inline double resample_keys(double x) {
+    const double a = -0.5;
+    x = fabs(x);
+    if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0;
+    if (x < 2.0) return ((a * x - 5.0 * a) * x + 8.0 * a) * x - 4.0 * a;
+    return 0.0;
+}
+
+/* The taps of one axis at coordinate x for method 1-3 (nt taps, `before` of them before floor(x)):
+ * window indices idx[] and weights w[]. Returns 1 when the fraction is 0: then the weights are
+ * exactly 1 on the centre tap (index `before`) and 0 elsewhere, and only that tap is used. */
+inline int resample_taps(double x, const int method, const int nt, const int before, int img_n,
+                         int win0, int win_n, int *idx, double *w) {
+    double fl = floor(x);
+    double f = x - fl;
+    int i0 = (int)fl;
+    for (int k = 0; k < nt; k++)
+        idx[k] = clamp(clamp(i0 + k - before, 0, img_n - 1) - win0, 0, win_n - 1);
+    if (f == 0.0) {
+        for (int k = 0; k < nt; k++) w[k] = k == before ? 1.0 : 0.0;
+        return 1;
+    }
+    if (method == 1) {
+        w[0] = 1.0 - f;
+        w[1] = f;
+    } else if (method == 2) {
+        for (int k = 0; k < nt; k++) w[k] = resample_keys(f - (double)(k - before));
+    } else {
+        /* sinc(d) sinc(d / 3) at d = f - m, m = -2..3, using sin(pi (f - m)) = (-1)^m sin(pi f);
+         * d != 0 since 0 < f < 1 */
+        double s = sinpi(f), sum = 0.0;
+        for (int k = 0; k < nt; k++) {
+            int m = k - before;
+            double d = f - (double)m;
+            double sinc_d = ((m & 1) ? -s : s) / (M_PI * d);
+            double sinc_d3 = sinpi(d / 3.0) / (M_PI * d / 3.0);
+            w[k] = sinc_d * sinc_d3;
+            sum += w[k];
+        }
+        for (int k = 0; k < nt; k++) w[k] /= sum;
+    }
+    return 0;
+}
+
+inline int resample_is_nodata(float v, float nodata, int nodata_nan) {
+    return v == nodata || (nodata_nan && isnan(v));
+}
+
+/* one point of methods 1-3 with nt x nt taps; nt and before are constants after inlining */
+inline void resample_point(__global const float *src, int bands, int src_rows, int src_cols,
+                           int row0, int col0, int img_lines, int img_samples, double line,
+                           double sample, __global float *dst, size_t n, size_t i,
+                           const int method, const int nt, const int before, float src_nodata,
+                           int has_src_nodata, float dst_nodata) {
+    int ri[RESAMPLE_MAX_TAPS], ci[RESAMPLE_MAX_TAPS];
+    double wr[RESAMPLE_MAX_TAPS], wc[RESAMPLE_MAX_TAPS];
+    int lint = resample_taps(line, method, nt, before, img_lines, row0, src_rows, ri, wr);
+    int sint = resample_taps(sample, method, nt, before, img_samples, col0, src_cols, ci, wc);
+    const int nd_nan = isnan(src_nodata);
+    const size_t plane = (size_t)src_rows * (size_t)src_cols;
+    for (int b = 0; b < bands; b++) {
+        __global const float *p = src + (size_t)b * plane;
+        double acc = 0.0;
+        int bad = 0;
+        for (int r = 0; r < nt; r++) {
+            __global const float *row = p + (size_t)ri[r] * (size_t)src_cols;
+            int ur = !lint || r == before;
+            double racc = 0.0;
+            for (int c = 0; c < nt; c++) {
+                float v = row[ci[c]];
+                int used = ur && (!sint || c == before);
+                bad |= used && has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);
+                racc += used ? wc[c] * (double)v : 0.0; /* unused taps: 0, even for NaN/inf */
+            }
+            acc += wr[r] * racc;
+        }
+        dst[b * n + i] = bad ? dst_nodata : (float)acc;
+    }
+}
+
+/* one work-item per output point: coords (n x 2 doubles, line then sample) -> dst (bands x n) */
+__kernel void resample(__global const float *src, int bands, int src_rows, int src_cols, int row0,
+                       int col0, int img_lines, int img_samples, __global const double *coords,
+                       __global float *dst, int n, int method, float src_nodata,
+                       int has_src_nodata, float dst_nodata) {
+    size_t i = get_global_id(0);
+    if (i >= (size_t)n) return;
+    double line = coords[2 * i], sample = coords[2 * i + 1];
+    /* NaN fails every comparison, so it is "outside" too */
+    if (!(line >= -0.5 && line <= img_lines - 0.5 && sample >= -0.5 &&
+          sample <= img_samples - 0.5)) {
+        for (int b = 0; b < bands; b++) dst[b * (size_t)n + i] = dst_nodata;
+        return;
+    }
+    if (method == 0) {
+        int r = clamp(clamp((int)floor(line + 0.5), 0, img_lines - 1) - row0, 0, src_rows - 1);
+        int c = clamp(clamp((int)floor(sample + 0.5), 0, img_samples - 1) - col0, 0,
+                      src_cols - 1);
+        const int nd_nan = isnan(src_nodata);
+        const size_t plane = (size_t)src_rows * (size_t)src_cols;
+        __global const float *p = src + (size_t)r * (size_t)src_cols + c;
+        for (int b = 0; b < bands; b++) {
+            float v = p[(size_t)b * plane];
+            int bad = has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);
+            dst[b * (size_t)n + i] = bad ? dst_nodata : v;
+        }
+    } else if (method == 1) {
+        resample_point(src, bands, src_rows, src_cols, row0, col0, img_lines, img_samples, line,
+                       sample, dst, n, i, 1, 2, 0, src_nodata, has_src_nodata, dst_nodata);
+    } else if (method == 2) {
+        resample_point(src, bands, src_rows, src_cols, row0, col0, img_lines, img_samples, line,
+                       sample, dst, n, i, 2, 4, 1, src_nodata, has_src_nodata, dst_nodata);
+    } else {
+        resample_point(src, bands, src_rows, src_cols, row0, col0, img_lines, img_samples, line,
+                       sample, dst, n, i, 3, 6, 2, src_nodata, has_src_nodata, dst_nodata);
+    }
+}

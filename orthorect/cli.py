@@ -254,5 +254,25 @@ def ortho(image, model, dem, geoid, out, crs, res, bounds, resampling, mode, tol
                                                         if err is not None else ""))
 
 
+@main.command()
+@click.argument("ortho_path", metavar="ORTHO", type=click.Path(exists=True, dir_okay=False))
+@click.argument("reference", type=click.Path(exists=True, dir_okay=False))
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Write the comparison (JSON) here.")
+def compare(ortho_path: str, reference: str, report: str | None) -> None:
+    """Geometric shift (phase correlation) and PSNR of ORTHO against a georeferenced REFERENCE."""
+    from .validate import compare as run
+
+    res = run(ortho_path, reference)
+    click.echo(f"{ortho_path} vs {reference}: shift {res['shift_px']:.4f} px "
+               f"(rows {res['shift_rows_px']:+.4f}, cols {res['shift_cols_px']:+.4f}), "
+               f"PSNR {res['psnr_db']:.2f} dB over {res['pixels']} px")
+    if report:
+        from .rasterio_io import atomic_path
+
+        with atomic_path(report) as tmp:
+            tmp.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

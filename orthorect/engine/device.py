@@ -36,6 +36,18 @@ class Engine:
     device: object
     program: object
 
+    def kernel(self, name: str):
+        """The kernel ``name``, retrieved once per engine (retrieval is expensive in pyopencl).
+
+        Kernel objects hold their arguments: use them from one thread at a time.
+        """
+        cache = self.__dict__.setdefault("_kernels", {})
+        if name not in cache:
+            import pyopencl as cl
+
+            cache[name] = cl.Kernel(self.program, name)
+        return cache[name]
+
     @property
     def name(self) -> str:
         d = self.device

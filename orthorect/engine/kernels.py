@@ -64,7 +64,7 @@ def inverse_points(dev: DeviceTables, xyz: np.ndarray, tol: float = 1e-8) -> np.
     mf = cl.mem_flags
     b_in = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pts)
     b_out = cl.Buffer(eng.context, mf.WRITE_ONLY, out.nbytes)
-    eng.program.inverse_points(eng.queue, (n,), None, b_in, b_out, np.int32(n),
+    eng.kernel("inverse_points")(eng.queue, (n,), None, b_in, b_out, np.int32(n),
                                *dev.args(tol))
     cl.enqueue_copy(eng.queue, out, b_out)
     return out.reshape(xyz.shape[:-1] + (2,))
@@ -104,7 +104,7 @@ class TileKernels:
         n = height * width
         out = np.empty((n, 3))
         buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, out.nbytes)
-        self.eng.program.tile_geodetic(self.eng.queue, (n,), None, buf, np.int32(width),
+        self.eng.kernel("tile_geodetic")(self.eng.queue, (n,), None, buf, np.int32(width),
                                        np.int32(height), *self.ground_args(cg))
         cl.enqueue_copy(self.eng.queue, out, buf)
         return buf, out.reshape(height, width, 3)
@@ -118,7 +118,7 @@ class TileKernels:
         out = np.empty((n, 2))
         buf = cl.Buffer(self.eng.context, cl.mem_flags.WRITE_ONLY, out.nbytes)
         ib = self._buf(np.zeros(1) if idx is None else idx, dtype=np.int32)
-        self.eng.program.ortho_exact(self.eng.queue, (n,), None, buf, np.int32(width),
+        self.eng.kernel("ortho_exact")(self.eng.queue, (n,), None, buf, np.int32(width),
                                      np.int32(height), ib, np.int32(0 if idx is None else n),
                                      *self.ground_args(cg), *self.t.args(tol))
         cl.enqueue_copy(self.eng.queue, out, buf)
@@ -133,7 +133,7 @@ class TileKernels:
         n = height * width
         out = np.empty((n, 2))
         buf = cl.Buffer(self.eng.context, cl.mem_flags.WRITE_ONLY, out.nbytes)
-        self.eng.program.ortho_grid(self.eng.queue, (n,), None, buf, np.int32(width),
+        self.eng.kernel("ortho_grid")(self.eng.queue, (n,), None, buf, np.int32(width),
                                     np.int32(height), geo_buf, self._buf(nodes), np.int32(gx),
                                     np.int32(gy), np.int32(k), np.float64(gstep),
                                     np.float64(h0), np.float64(dh))

@@ -170,7 +170,8 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     # terrain under the footprint
     lon0, lat0, lon1, lat1 = footprint_bounds(model, 0.0, 2000.0)
     width_m = min((lon1 - lon0) * 111320 * np.cos(np.radians(lat0)), (lat1 - lat0) * 110574)
-    relief = opts.relief if opts.relief is not None else float(min(2000.0, 0.6 * width_m))
+    # real relief without cliffs: up to 2000 m, at most a quarter of the footprint width
+    relief = opts.relief if opts.relief is not None else float(min(2000.0, 0.25 * width_m))
     base = float(rng.uniform(50, 400))
     gsd = sensor.gsd_across
     cell = float(np.clip(4 * gsd, 8.0, 30.0))

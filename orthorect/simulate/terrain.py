@@ -67,8 +67,8 @@ def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
         cy, cx = rng.integers(0, ny), rng.integers(0, nx)
         hy, hx = rng.integers(2, 12, size=2)
         img[max(cy - hy, 0):cy + hy, max(cx - hx, 0):cx + hx] = rng.choice([120.0, 900.0])
-    # soften to the band limit of the grid (the image samples it near its own resolution)
-    k = np.exp(-0.5 * (np.arange(-3, 4) / 0.8) ** 2)
+    # band-limit like the optics do (the grid is at GSD/2): the image samples it without aliasing
+    k = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)  # the optics PSF: sigma 0.6 GSD
     k /= k.sum()
     img = np.apply_along_axis(lambda r: np.convolve(r, k, mode="same"), 1, img)
     img = np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, img)

@@ -1,0 +1,244 @@
+"""Host wrapper of the ``resample`` kernel (``kernels/resample.cl``).
+
+numpy twin: :func:`orthorect.engine.reference.resample`. Image coordinates ``(line, sample)`` are
+0-based with integers at pixel centres; the source is a window of the image whose first pixel is
+image pixel ``(row0, col0)``. See the kernel's header for the rules (outside points, edge
+replication, nodata).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import OrthorectError
+from .device import Engine, get_engine
+
+METHODS = {"nearest": 0, "bilinear": 1, "bicubic": 2, "lanczos": 3}
+
+# source pixels each method needs beyond floor/ceil of a coordinate (a safe margin for sizing
+# windows; the exact need is `source_window`)
+_MARGIN = {"nearest": 1, "bilinear": 1, "bicubic": 2, "lanczos": 3}
+
+# taps before and after floor(x) of each interpolating method (nearest uses floor(x + 0.5))
+_TAPS = {"bilinear": (0, 1), "bicubic": (1, 2), "lanczos": (2, 3)}
+
+_INT32_MAX = 2**31 - 1
+
+
+_KERNELS: dict[int, tuple[object, object]] = {}  # id(program) -> (program, kernel)
+_LOCK = threading.Lock()
+
+
+class WindowError(OrthorectError, ValueError):
+    """The source window does not hold every pixel the resampling of the points needs."""
+
+
+def _check_method(method: str) -> int:
+    try:
+        return METHODS[method]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown resampling method {method!r}; methods: "
+                         + ", ".join(METHODS)) from None
+
+
+def support_margin(method: str) -> int:
+    """How many source pixels beyond ``floor``/``ceil`` of a coordinate ``method`` may read.
+
+    nearest 1, bilinear 1, bicubic 2, lanczos 3: a window ``[floor(min) - m, ceil(max) + m]``
+    always covers the support (it is one pixel more generous than strictly needed).
+    """
+    _check_method(method)
+    return _MARGIN[method]
+
+
+def _axis_range(lo: float, hi: float, method: str, size: int) -> tuple[int, int]:
+    """First and last image index (inclusive, clamped to the image) the support of points with
+    coordinates in ``[lo, hi]`` along one axis may touch with a non-zero weight."""
+    if method == "nearest":
+        first, last = math.floor(lo + 0.5), math.floor(hi + 0.5)
+    else:
+        before, after = _TAPS[method]
+        # a point with a fraction touches floor - before .. floor + after = ceil + after - 1;
+        # an integer point touches only itself
+        first, last = math.floor(lo) - before, math.ceil(hi) + after - 1
+    return min(max(first, 0), size - 1), min(max(last, 0), size - 1)
+
+
+def source_window(coords: np.ndarray, method: str, img_lines: int,
+                  img_samples: int) -> tuple[int, int, int, int] | None:
+    """The image region the resampling of ``coords`` reads, as slice bounds.
+
+    Parameters
+    ----------
+    coords : array (..., 2)
+        ``(line, sample)`` in full-image coordinates; NaN and points outside the image are
+        ignored (they read nothing).
+    method : str
+        A key of :data:`METHODS`.
+    img_lines, img_samples : int
+        The size of the whole image.
+
+    Returns
+    -------
+    (line_start, line_stop, sample_start, sample_stop), half-open, or None when no point is
+    inside the image.
+    """
+    _check_method(method)
+    pts = np.asarray(coords, dtype=np.float64).reshape(-1, 2)
+    line, sample = pts[:, 0], pts[:, 1]
+    inside = ((line >= -0.5) & (line <= img_lines - 0.5)
+              & (sample >= -0.5) & (sample <= img_samples - 0.5))
+    if not inside.any():
+        return None
+    l0, l1 = _axis_range(float(line[inside].min()), float(line[inside].max()), method, img_lines)
+    s0, s1 = _axis_range(float(sample[inside].min()), float(sample[inside].max()), method,
+                         img_samples)
+    return l0, l1 + 1, s0, s1 + 1
+
+
+def _launch(eng: Engine, src: np.ndarray, row0: int, col0: int, img_lines: int,
+            img_samples: int, pts: np.ndarray, method: int, src_nodata: float | None,
+            dst_nodata: float) -> np.ndarray:
+    """Run the kernel as is (no window check): src (bands, rows, cols) float32 C-contiguous,
+    pts (n, 2) float64 C-contiguous -> (bands, n) float32."""
+    import pyopencl as cl
+
+    bands, rows, cols = src.shape
+    n = pts.shape[0]
+    out = np.empty((bands, n), dtype=np.float32)
+    if n == 0:
+        return out
+    mf = cl.mem_flags
+    b_src = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=src)
+    b_pts = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pts)
+    b_out = cl.Buffer(eng.context, mf.WRITE_ONLY, out.nbytes)
+    has_nd = src_nodata is not None
+    with _LOCK:  # one kernel object per program: its arguments are set, then it is enqueued
+        prg_kernel = _KERNELS.get(id(eng.program))
+        if prg_kernel is None or prg_kernel[0] is not eng.program:
+            prg_kernel = _KERNELS[id(eng.program)] = (eng.program,
+                                                      cl.Kernel(eng.program, "resample"))
+        prg_kernel[1](eng.queue, (n,), None, b_src, np.int32(bands), np.int32(rows),
+                      np.int32(cols), np.int32(row0), np.int32(col0), np.int32(img_lines),
+                      np.int32(img_samples), b_pts, b_out, np.int32(n), np.int32(method),
+                      np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
+                      np.float32(dst_nodata))
+    cl.enqueue_copy(eng.queue, out, b_out)
+    return out
+
+
+def resample(src: np.ndarray, row0: int, col0: int, img_lines: int, img_samples: int,
+             coords: np.ndarray, method: str, src_nodata: float | None, dst_nodata: float,
+             engine: Engine | None = None) -> np.ndarray:
+    """Resample an image window at fractional image coordinates on the OpenCL device.
+
+    Parameters
+    ----------
+    src : array (bands, rows, cols), any numeric dtype
+        A window of the image; ``src[:, 0, 0]`` is image pixel ``(row0, col0)``. It is converted
+        to float32 (exact for 8- and 16-bit integers).
+    row0, col0 : int
+        Image line and sample of the window's first pixel.
+    img_lines, img_samples : int
+        The size of the whole image (points outside it give ``dst_nodata``; neighbours beyond
+        its edge replicate the edge pixel).
+    coords : array (..., 2) float64
+        ``(line, sample)`` in full-image coordinates; NaN means no value.
+    method : str
+        ``nearest``, ``bilinear``, ``bicubic`` (Keys, a = -0.5) or ``lanczos`` (Lanczos-3).
+    src_nodata : float or None
+        Source pixels equal to it (NaN matches NaN) poison any result that gives them a
+        non-zero weight, band by band.
+    dst_nodata : float
+        The value of points without a result.
+    engine : Engine, optional
+        Defaults to :func:`orthorect.engine.device.get_engine`.
+
+    Returns
+    -------
+    array (bands, ...) float32
+
+    Raises
+    ------
+    WindowError
+        If the window does not hold every image pixel the points' support needs
+        (see :func:`source_window`).
+    """
+    code = _check_method(method)
+    src = np.asarray(src)
+    if src.ndim != 3 or 0 in src.shape:
+        raise ValueError(f"src must be a non-empty (bands, rows, cols) array, got shape "
+                         f"{src.shape}")
+    if not (np.issubdtype(src.dtype, np.number) and not np.iscomplexobj(src)):
+        raise ValueError(f"src must be a real numeric array, got dtype {src.dtype}")
+    coords = np.asarray(coords, dtype=np.float64)
+    if coords.ndim < 1 or coords.shape[-1] != 2:
+        raise ValueError(f"coords must have shape (..., 2), got {coords.shape}")
+    if img_lines < 1 or img_samples < 1:
+        raise ValueError(f"image size must be positive, got {img_lines} x {img_samples}")
+    pts = np.ascontiguousarray(coords.reshape(-1, 2))
+    bands, rows, cols = src.shape
+    if pts.shape[0] > _INT32_MAX:
+        raise ValueError(f"too many points for one launch: {pts.shape[0]}")
+    if row0 < 0 or col0 < 0 or row0 + rows > img_lines or col0 + cols > img_samples:
+        raise WindowError(f"the source window, lines [{row0}, {row0 + rows}) and samples "
+                          f"[{col0}, {col0 + cols}), is not inside the {img_lines} x "
+                          f"{img_samples} image")
+    need = source_window(pts, method, img_lines, img_samples)
+    if need is not None:
+        l0, l1, s0, s1 = need
+        if l0 < row0 or l1 > row0 + rows or s0 < col0 or s1 > col0 + cols:
+            raise WindowError(
+                f"{method} resampling of these points needs image lines [{l0}, {l1}) and "
+                f"samples [{s0}, {s1}), but the source window holds lines [{row0}, "
+                f"{row0 + rows}) and samples [{col0}, {col0 + cols}); widen it by "
+                f"support_margin({method!r}) = {_MARGIN[method]} pixels around the points")
+    eng = engine or get_engine()
+    src32 = np.ascontiguousarray(src, dtype=np.float32)
+    out = _launch(eng, src32, row0, col0, img_lines, img_samples, pts, code, src_nodata,
+                  dst_nodata)
+    return out.reshape((bands,) + coords.shape[:-1])
+
+
+def to_dtype(values: np.ndarray, dtype: npt.DTypeLike, nodata: float | None) -> np.ndarray:
+    """Convert resampled float32 values to the image's dtype.
+
+    Integer dtypes: rounded to nearest (ties to even, ``np.rint``) and clipped to the dtype's
+    range; values equal to ``nodata`` (and NaN, which no integer can hold) become ``nodata``.
+    Float dtypes: a plain cast.
+
+    Raises
+    ------
+    ValueError
+        If ``nodata`` is not an integer inside the range of an integer ``dtype``, or if the values
+        hold NaN and there is no ``nodata`` to put there.
+    """
+    dt = np.dtype(dtype)
+    v = np.asarray(values)
+    if dt.kind == "f":
+        return v.astype(dt)
+    if dt.kind not in "iu":
+        raise ValueError(f"cannot convert resampled values to dtype {dt}")
+    info = np.iinfo(dt)
+    v = v.astype(np.float64)
+    nan = np.isnan(v)
+    if nodata is None:
+        if nan.any():
+            raise ValueError(f"values hold NaN but {dt} has no nodata value to put there")
+        mask = nan
+    else:
+        if not (math.isfinite(nodata) and nodata == int(nodata)
+                and info.min <= int(nodata) <= info.max):
+            raise ValueError(f"nodata {nodata!r} is not a value of {dt}")
+        mask = nan | (v == nodata)
+    hi = float(info.max)
+    if int(hi) > info.max:  # 64-bit maxima round up in float64
+        hi = float(np.nextafter(hi, -np.inf))
+    out = np.clip(np.rint(np.where(mask, 0.0, v)), float(info.min), hi).astype(dt)
+    if nodata is not None:
+        out[mask] = int(nodata)
+    return out
