@@ -7,38 +7,39 @@
  * numpy twins: orthorect.engine.reference.ortho_exact / ortho_grid. */
 #include "common.h"
 
-inline double2 pixel_exact(const ground_grid *gg, const line_table *lt, const detector_table *dt,
-                           __constant const double *guess, double tol, int max_iter,
-                           double limit, double px, double py) {
-    double3 g = pixel_geodetic(gg, px, py);
-    if (!isfinite(g.z)) return (double2)(NAN, NAN);
-    double3 p = geodetic_to_ecef(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
-    return inverse_exact(lt, dt, guess, p, tol, max_iter, limit);
-}
-
-/* all pixels of the tile, or only those listed in idx (n_idx > 0) */
+/* all pixels of the tile, or only those listed in idx (n_idx > 0); Newton starts from
+ * start[2 * pix] (e.g. the grid's coordinates) when has_start, else from the affine guess */
 __kernel void ortho_exact(__global double *out, int width, int height,
-                          __global const int *idx, int n_idx, GROUND_ARGS, TABLE_ARGS) {
+                          __global const int *idx, int n_idx, __global const double *start,
+                          int has_start, GROUND_ARGS, TABLE_ARGS) {
     int i = get_global_id(0);
     int n = n_idx > 0 ? n_idx : width * height;
     if (i >= n) return;
     int pix = n_idx > 0 ? idx[i] : i;
     GROUND_SETUP
     TABLE_SETUP
-    double2 ls = pixel_exact(&gg, &lt, &dt, guess, tol, max_iter, limit, (double)(pix % width),
-                             (double)(pix / width));
+    double3 g = pixel_geodetic(&gg, (double)(pix % width), (double)(pix / width));
+    double2 ls = (double2)(NAN, NAN);
+    if (isfinite(g.z)) {
+        double3 p = geodetic_to_ecef(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
+        double l0 = has_start ? start[2 * pix] : NAN, s0 = has_start ? start[2 * pix + 1] : NAN;
+        if (isfinite(l0) && isfinite(s0))
+            ls = inverse_newton(&lt, &dt, p, l0, s0, tol, max_iter, limit);
+        else
+            ls = inverse_exact(&lt, &dt, guess, p, tol, max_iter, limit);
+    }
     out[2 * i] = ls.x;
     out[2 * i + 1] = ls.y;
 }
 
 /* grid: K levels x gy x gx nodes x 2 (line, sample); node (j, i) at tile pixel (i*gstep, j*gstep);
- * levels h_k = h0 + k*dh. heights: per pixel (from tile_geodetic, n x 3, h at [3i+2]). */
+ * levels h_k = h0 + k*dh. heights: per pixel (from tile_heights). */
 __kernel void ortho_grid(__global double *out, int width, int height,
-                         __global const double *geo, __global const double *grid, int gx,
+                         __global const double *heights, __global const double *grid, int gx,
                          int gy, int levels, double gstep, double h0, double dh) {
     int i = get_global_id(0);
     if (i >= width * height) return;
-    double h = geo[3 * i + 2];
+    double h = heights[i];
     if (!isfinite(h)) {
         out[2 * i] = NAN;
         out[2 * i + 1] = NAN;

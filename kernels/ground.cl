@@ -34,13 +34,14 @@ inline double3 pixel_geodetic(const ground_grid *g, double px, double py) {
     ground_grid gg = {g_lon, g_lat, g_drow, g_dcol, g_geoid, g_cols, g_rows, g_step, dem, \
                       dem_rows, dem_cols, bicubic};
 
-/* per pixel of a width x height tile: lon, lat, h (n x 3) */
-__kernel void tile_geodetic(__global double *out, int width, int height, GROUND_ARGS) {
+/* per pixel of a width x height tile: the ellipsoidal height (NaN: no DEM value) */
+__kernel void tile_heights(__global double *out, int width, int height, GROUND_ARGS) {
     int i = get_global_id(0);
     if (i >= width * height) return;
     GROUND_SETUP
-    double3 g = pixel_geodetic(&gg, (double)(i % width), (double)(i / width));
-    out[3 * i] = g.x;
-    out[3 * i + 1] = g.y;
-    out[3 * i + 2] = g.z;
+    double px = (double)(i % width), py = (double)(i / width);
+    double r = coarse_bilinear(gg.drow, gg.cols, gg.rows, gg.step, px, py);
+    double c = coarse_bilinear(gg.dcol, gg.cols, gg.rows, gg.step, px, py);
+    double n = coarse_bilinear(gg.geoid, gg.cols, gg.rows, gg.step, px, py);
+    out[i] = dem_sample(gg.dem, gg.dem_rows, gg.dem_cols, r, c, gg.bicubic) + n;
 }

@@ -67,9 +67,14 @@ def main() -> None:
               help="Terrain relief in m (default: up to 2000 m, limited by the footprint).")
 @click.option("--lon", default=None, type=float, help="Target longitude (deg).")
 @click.option("--lat", default=None, type=float, help="Target latitude (deg).")
+@click.option("--dem-cell", default=None, type=float,
+              help="DEM cell size in m (default: 4 GSD, clipped to 8..30 m).")
+@click.option("--no-render", is_flag=True,
+              help="Procedural raw image instead of the rendered texture (benchmark scenes).")
 def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gcps: int,
              n_control: int, gcp_image_sigma: float, gcp_ground_sigma: float,
-             relief: float | None, lon: float | None, lat: float | None) -> None:
+             relief: float | None, lon: float | None, lat: float | None,
+             dem_cell: float | None, no_render: bool) -> None:
     """Simulate a scene with known truth into OUTDIR.
 
     Writes scene.json (nominal model), truth.json (with injected errors), dem.tif, texture.tif,
@@ -81,7 +86,8 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
     opts = SimulationOptions(sensor=sensor, seed=seed, lines=lines, samples=samples,
                              n_gcps=n_gcps, n_control=n_control,
                              gcp_image_sigma=gcp_image_sigma,
-                             gcp_ground_sigma=gcp_ground_sigma, relief=relief, lon=lon, lat=lat)
+                             gcp_ground_sigma=gcp_ground_sigma, relief=relief, lon=lon, lat=lat,
+                             dem_cell=dem_cell, render=not no_render)
     summary = run(outdir, opts)
     inj = summary["injected"]
     click.echo(f"simulated {sensor} seed {seed}: {lines} x {samples} px, relief "

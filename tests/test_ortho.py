@@ -131,18 +131,20 @@ def test_kernels_against_numpy_twins(simulated):
     cg = coarse_grids(geo, 20, 10, h, w)
     for bicubic in (False, True):
         k = TileKernels(dev, dem.grid.data, bicubic=bicubic)
-        buf, g = k.geodetic(cg, h, w)
-        gr = ref.pixel_geodetic(cg, dem.grid.data, h, w, bicubic=bicubic)
+        buf, g = k.heights(cg, h, w)
+        gr = ref.pixel_geodetic(cg, dem.grid.data, h, w, bicubic=bicubic)[..., 2]
         assert np.nanmax(np.abs(g - gr)) < 1e-8
         np.testing.assert_array_equal(np.isnan(g), np.isnan(gr))
         c = k.exact(cg, h, w)
         cr = ref.ortho_exact(tm, cg, dem.grid.data, h, w, bicubic=bicubic)
         assert np.nanmax(np.abs(c - cr)) < 1e-6
-    hs = np.linspace(np.nanmin(g[..., 2]) - 1, np.nanmax(g[..., 2]) + 1, 4)
+    hs = np.linspace(np.nanmin(g) - 1, np.nanmax(g) + 1, 4)
     nodes = _grid_nodes(k, geo, 20, 10, h, w, 16.0, hs)
-    cgd = k.grid(buf, h, w, nodes, 16.0, hs[0], hs[1] - hs[0])
+    cgd, start = k.grid(buf, h, w, nodes, 16.0, hs[0], hs[1] - hs[0], keep=True)
     cgr = ref.ortho_grid(g, nodes, 16.0, hs[0], hs[1] - hs[0])
     assert np.nanmax(np.abs(cgd - cgr)) < 1e-8
+    # exact Newton started from the grid lands on the same solution as from the affine guess
+    assert np.nanmax(np.abs(k.exact(cg, h, w, start=start) - c)) < 1e-6
 
 
 def test_dem_sampling_twin_against_scipy(simulated):

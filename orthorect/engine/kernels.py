@@ -11,6 +11,21 @@ from ..model.tables import TableModel
 from .device import Engine, get_engine
 
 
+def launch(eng: Engine, name: str, n: int, *args) -> None:
+    """Run a 1-D per-item kernel over ``n`` items (the kernels ignore ids >= n).
+
+    On CPU devices work-groups of 128 items let PoCL vectorise across work-items (measured:
+    2x the throughput of the implementation's default choice); elsewhere the driver chooses.
+    """
+    import pyopencl as cl
+
+    local = None
+    if eng.device.type & cl.device_type.CPU:
+        local = (128,)
+        n = -(-n // 128) * 128
+    eng.kernel(name)(eng.queue, (max(n, 1),), local, *args)
+
+
 @dataclass
 class DeviceTables:
     """The line + detector tables and the affine first guess, resident on the device."""
@@ -64,8 +79,7 @@ def inverse_points(dev: DeviceTables, xyz: np.ndarray, tol: float = 1e-8) -> np.
     mf = cl.mem_flags
     b_in = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pts)
     b_out = cl.Buffer(eng.context, mf.WRITE_ONLY, out.nbytes)
-    eng.kernel("inverse_points")(eng.queue, (n,), None, b_in, b_out, np.int32(n),
-                               *dev.args(tol))
+    launch(eng, "inverse_points", n, b_in, b_out, np.int32(n), *dev.args(tol))
     cl.enqueue_copy(eng.queue, out, b_out)
     return out.reshape(xyz.shape[:-1] + (2,))
 
@@ -97,45 +111,52 @@ class TileKernels:
                 np.float64(cg.step), self.dem_buf, np.int32(self.dem_shape[0]),
                 np.int32(self.dem_shape[1]), np.int32(1 if self.bicubic else 0)]
 
-    def geodetic(self, cg, height: int, width: int) -> tuple[object, np.ndarray]:
-        """lon, lat, h of every tile pixel: (device buffer, host array (height, width, 3))."""
+    def heights(self, cg, height: int, width: int) -> tuple[object, np.ndarray]:
+        """Ellipsoidal height of every tile pixel: (device buffer, host (height, width))."""
         import pyopencl as cl
 
         n = height * width
-        out = np.empty((n, 3))
+        out = np.empty(n)
         buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, out.nbytes)
-        self.eng.kernel("tile_geodetic")(self.eng.queue, (n,), None, buf, np.int32(width),
-                                       np.int32(height), *self.ground_args(cg))
+        launch(self.eng, "tile_heights", n, buf, np.int32(width), np.int32(height),
+               *self.ground_args(cg))
         cl.enqueue_copy(self.eng.queue, out, buf)
-        return buf, out.reshape(height, width, 3)
+        return buf, out.reshape(height, width)
 
     def exact(self, cg, height: int, width: int, idx: np.ndarray | None = None,
-              tol: float = 1e-8) -> np.ndarray:
-        """(line, sample) of every tile pixel (or of the flat pixel indices ``idx``)."""
+              start=None, tol: float = 1e-8) -> np.ndarray:
+        """(line, sample) of every tile pixel (or of the flat pixel indices ``idx``).
+
+        ``start``: a device buffer of first guesses per pixel (n x 2), e.g. the grid's result.
+        """
         import pyopencl as cl
 
         n = height * width if idx is None else idx.size
         out = np.empty((n, 2))
         buf = cl.Buffer(self.eng.context, cl.mem_flags.WRITE_ONLY, out.nbytes)
         ib = self._buf(np.zeros(1) if idx is None else idx, dtype=np.int32)
-        self.eng.kernel("ortho_exact")(self.eng.queue, (n,), None, buf, np.int32(width),
-                                     np.int32(height), ib, np.int32(0 if idx is None else n),
-                                     *self.ground_args(cg), *self.t.args(tol))
+        sb = start if start is not None else self._buf(np.zeros(2))
+        launch(self.eng, "ortho_exact", n, buf, np.int32(width), np.int32(height), ib,
+               np.int32(0 if idx is None else n), sb, np.int32(start is not None),
+               *self.ground_args(cg), *self.t.args(tol))
         cl.enqueue_copy(self.eng.queue, out, buf)
         return out if idx is not None else out.reshape(height, width, 2)
 
-    def grid(self, geo_buf, height: int, width: int, nodes: np.ndarray, gstep: float,
-             h0: float, dh: float) -> np.ndarray:
-        """(line, sample) of every tile pixel from the 3-D grid ``nodes`` (K, gy, gx, 2)."""
+    def grid(self, h_buf, height: int, width: int, nodes: np.ndarray, gstep: float,
+             h0: float, dh: float, keep: bool = False):
+        """(line, sample) of every tile pixel from the 3-D grid ``nodes`` (K, gy, gx, 2).
+
+        With ``keep`` also returns the device buffer (a first guess for ``exact``).
+        """
         import pyopencl as cl
 
         k, gy, gx, _ = nodes.shape
         n = height * width
         out = np.empty((n, 2))
-        buf = cl.Buffer(self.eng.context, cl.mem_flags.WRITE_ONLY, out.nbytes)
-        self.eng.kernel("ortho_grid")(self.eng.queue, (n,), None, buf, np.int32(width),
-                                    np.int32(height), geo_buf, self._buf(nodes), np.int32(gx),
-                                    np.int32(gy), np.int32(k), np.float64(gstep),
-                                    np.float64(h0), np.float64(dh))
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, out.nbytes)
+        launch(self.eng, "ortho_grid", n, buf, np.int32(width), np.int32(height), h_buf,
+               self._buf(nodes), np.int32(gx), np.int32(gy), np.int32(k), np.float64(gstep),
+               np.float64(h0), np.float64(dh))
         cl.enqueue_copy(self.eng.queue, out, buf)
-        return out.reshape(height, width, 2)
+        coords = out.reshape(height, width, 2)
+        return (coords, buf) if keep else coords

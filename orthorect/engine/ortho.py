@@ -166,25 +166,30 @@ def tile_coords(kern: TileKernels, geo: Geodesy, cg: CoarseGrids, tile: tuple[in
     """Source (line, sample) of every pixel of a tile, and what the grid achieved."""
     row0, col0, height, width = tile
     rep = TileReport(row0, col0, height, width)
-    geo_buf, g = kern.geodetic(cg, height, width)
-    if opts.mode == "exact":
-        return kern.exact(cg, height, width), rep
-    h = g[..., 2]
+    h_buf, h = kern.heights(cg, height, width)
     finite = np.isfinite(h)
     if not np.any(finite):
         return np.full((height, width, 2), np.nan), rep
     h0, h1 = float(np.min(h[finite])) - 1.0, float(np.max(h[finite])) + 1.0
     step = float(min(64, max(height, width) - 1 or 1))
     levels = 2 if h1 - h0 < 50 else 3
+
+    def grid(keep: bool = False):
+        hs = np.linspace(h0, h1, levels)
+        nodes = _grid_nodes(kern, geo, row0, col0, height, width, step, hs)
+        return kern.grid(h_buf, height, width, nodes, step, h0, (h1 - h0) / (levels - 1),
+                         keep=keep)
+
+    if opts.mode == "exact":
+        # Newton per pixel, started from the coarse grid's coordinates (2-3 iterations)
+        _, start = grid(keep=True)
+        return kern.exact(cg, height, width, start=start), rep
     n = min(opts.error_samples, int(finite.sum()))
     idx = rng.choice(np.flatnonzero(finite.ravel()), size=n, replace=False).astype(np.int32)
     exact = kern.exact(cg, height, width, idx=idx)
     ok = np.all(np.isfinite(exact), axis=1)
     for _ in range(8):
-        hs = np.linspace(h0, h1, levels)
-        nodes = _grid_nodes(kern, geo, row0, col0, height, width, step, hs)
-        dh = (h1 - h0) / (levels - 1)
-        coords = kern.grid(geo_buf, height, width, nodes, step, h0, dh)
+        coords = grid()
         got = coords.reshape(-1, 2)[idx]
         e = np.hypot(*(got[ok] - exact[ok]).T) if np.any(ok) else np.zeros(1)
         rep.grid_step, rep.levels = step, levels

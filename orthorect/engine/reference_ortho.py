@@ -87,13 +87,15 @@ def ortho_exact(tm: TableModel, cg: CoarseGrids, dem: np.ndarray, height: int, w
     return out
 
 
-def ortho_grid(geo: np.ndarray, nodes: np.ndarray, gstep: float, h0: float, dh: float
+def ortho_grid(h: np.ndarray, nodes: np.ndarray, gstep: float, h0: float, dh: float
                ) -> np.ndarray:
-    """Twin of ``ortho_grid``: bilinear in x, y of the node grid, Lagrange through K levels."""
-    height, width = geo.shape[:2]
+    """Twin of ``ortho_grid``: bilinear in x, y of the node grid, Lagrange through K levels.
+
+    ``h``: the pixels' heights (height, width), as ``tile_heights`` gives them.
+    """
+    height, width = h.shape
     k, gy, gx, _ = nodes.shape
     py, px = np.mgrid[0:height, 0:width].astype(np.float64)
-    h = geo[..., 2]
     t = (h - h0) / dh if k > 1 else np.zeros_like(h)
     out = np.zeros((height, width, 2))
     for lev in range(k):

@@ -44,6 +44,8 @@ class SimulationOptions:
     relief: float | None = None  # m; default: up to 2000 m, limited by the footprint size
     lon: float | None = None
     lat: float | None = None
+    dem_cell: float | None = None  # m; default 4 GSD, clipped to 8..30 m
+    render: bool = True  # False: a procedural raw image (geometry-only scenes for benchmarks)
 
 
 def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneModel, dict]:
@@ -174,7 +176,7 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     relief = opts.relief if opts.relief is not None else float(min(2000.0, 0.25 * width_m))
     base = float(rng.uniform(50, 400))
     gsd = sensor.gsd_across
-    cell = float(np.clip(4 * gsd, 8.0, 30.0))
+    cell = opts.dem_cell or float(np.clip(4 * gsd, 8.0, 30.0))
     bounds = footprint_bounds(model, base, base + relief)
     tr, ny, nx = terrain.grid_for(bounds, cell)
     heights = terrain.terrain(rng, ny, nx, relief, base)
@@ -187,7 +189,12 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326")
     tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
 
-    img = render(model, dem, tex_grid)
+    if opts.render:
+        img = render(model, dem, tex_grid)
+    else:  # not the texture seen through the model: only the geometry files are truth
+        rows = np.arange(opts.lines)[:, None]
+        cols = np.arange(opts.samples)[None, :]
+        img = 500 + 300 * np.sin(rows / 37.0) * np.cos(cols / 23.0) + (rows * 7 + cols * 3) % 97
     holes = ~np.isfinite(img)
     raw = np.where(holes, 0, np.rint(img)).astype(np.uint16)
     write_geotiff(out / "image.tif", raw, nodata=0)
