@@ -99,7 +99,29 @@ inline double2 ground_tangents(const line_table *t, double line, double3 p) {
     return (double2)(cx / -cz, cy / -cz);
 }
 
-/* ---- bilinear interpolation in a coarse grid of doubles (rows x cols, step in pixels) ---- */
+/* ---- bilinear interpolation in coarse grids of doubles (rows x cols, step in pixels); the
+ * cell and weights of a pixel are computed once and applied to every grid of the tile ---- */
+typedef struct {
+    int k;          /* flat index of the cell's first node */
+    int cols;
+    double ax, ay;  /* weights along x and y */
+} coarse_cell;
+
+inline coarse_cell coarse_locate(int cols, int rows, double step, double px, double py) {
+    double fx = px / step, fy = py / step;
+    int ix = clamp((int)floor(fx), 0, cols - 2);
+    int iy = clamp((int)floor(fy), 0, rows - 2);
+    coarse_cell c = {iy * cols + ix, cols, fx - ix, fy - iy};
+    return c;
+}
+
+inline double coarse_apply(__global const double *g, coarse_cell c) {
+    __global const double *r0 = g + c.k;
+    __global const double *r1 = r0 + c.cols;
+    return (r0[0] * (1.0 - c.ax) + r0[1] * c.ax) * (1.0 - c.ay) +
+           (r1[0] * (1.0 - c.ax) + r1[1] * c.ax) * c.ay;
+}
+
 inline double coarse_bilinear(__global const double *g, int cols, int rows, double step,
                               double px, double py) {
     double fx = px / step, fy = py / step;

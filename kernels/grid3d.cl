@@ -33,19 +33,10 @@ __kernel void ortho_exact(__global double *out, int width, int height,
 }
 
 /* grid: K levels x gy x gx nodes x 2 (line, sample); node (j, i) at tile pixel (i*gstep, j*gstep);
- * levels h_k = h0 + k*dh. heights: per pixel (from tile_heights). */
-__kernel void ortho_grid(__global double *out, int width, int height,
-                         __global const double *heights, __global const double *grid, int gx,
-                         int gy, int levels, double gstep, double h0, double dh) {
-    int i = get_global_id(0);
-    if (i >= width * height) return;
-    double h = heights[i];
-    if (!isfinite(h)) {
-        out[2 * i] = NAN;
-        out[2 * i + 1] = NAN;
-        return;
-    }
-    double fx = (double)(i % width) / gstep, fy = (double)(i / width) / gstep;
+ * levels h_k = h0 + k*dh: bilinear in x, y, Lagrange through the K levels at height h */
+inline double2 grid_coords(__global const double *grid, int gx, int gy, int levels, double gstep,
+                           double h0, double dh, double px, double py, double h) {
+    double fx = px / gstep, fy = py / gstep;
     int ix = clamp((int)floor(fx), 0, gx - 2);
     int iy = clamp((int)floor(fy), 0, gy - 2);
     double ax = fx - ix, ay = fy - iy;
@@ -58,11 +49,55 @@ __kernel void ortho_grid(__global double *out, int width, int height,
             if (m != k) w *= (t - m) / (double)(k - m);
         __global const double *q = grid + 2 * ((k * gy + iy) * gx + ix);
         __global const double *q1 = q + 2 * gx;
-        double lk = w00 * q[0] + w01 * q[2] + w10 * q1[0] + w11 * q1[2];
-        double sk = w00 * q[1] + w01 * q[3] + w10 * q1[1] + w11 * q1[3];
-        l += w * lk;
-        s += w * sk;
+        l += w * (w00 * q[0] + w01 * q[2] + w10 * q1[0] + w11 * q1[2]);
+        s += w * (w00 * q[1] + w01 * q[3] + w10 * q1[1] + w11 * q1[3]);
     }
-    out[2 * i] = l;
-    out[2 * i + 1] = s;
+    return (double2)(l, s);
+}
+
+#define GRID_ARGS                                                                    \
+    __global const double *grid, int gx, int gy, int levels, double gstep, double h0, \
+        double dh
+
+/* every pixel, heights from tile_heights */
+__kernel void ortho_grid(__global double *out, int width, int height,
+                         __global const double *heights, GRID_ARGS) {
+    int i = get_global_id(0);
+    if (i >= width * height) return;
+    double h = heights[i];
+    double2 ls = (double2)(NAN, NAN);
+    if (isfinite(h))
+        ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, (double)(i % width),
+                         (double)(i / width), h);
+    out[2 * i] = ls.x;
+    out[2 * i + 1] = ls.y;
+}
+
+/* every pixel, heights computed here (tile_heights + ortho_grid in one pass) */
+__kernel void ortho_grid_fused(__global double *out, int width, int height, GROUND_ARGS,
+                               GRID_ARGS) {
+    int i = get_global_id(0);
+    if (i >= width * height) return;
+    GROUND_SETUP
+    double px = (double)(i % width), py = (double)(i / width);
+    double h = pixel_height(&gg, px, py);
+    double2 ls = (double2)(NAN, NAN);
+    if (isfinite(h)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, h);
+    out[2 * i] = ls.x;
+    out[2 * i + 1] = ls.y;
+}
+
+/* the pixels listed in idx, heights computed here (for the grid error check) */
+__kernel void ortho_grid_at(__global double *out, int width, __global const int *idx, int n,
+                            GROUND_ARGS, GRID_ARGS) {
+    int i = get_global_id(0);
+    if (i >= n) return;
+    GROUND_SETUP
+    int pix = idx[i];
+    double px = (double)(pix % width), py = (double)(pix / width);
+    double3 g = pixel_geodetic(&gg, px, py);
+    double2 ls = (double2)(NAN, NAN);
+    if (isfinite(g.z)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, g.z);
+    out[2 * i] = ls.x;
+    out[2 * i + 1] = ls.y;
 }

@@ -16,13 +16,19 @@ typedef struct {
 
 /* geodetic lon, lat (degrees) and ellipsoidal height (m; NaN outside the DEM or in a hole) */
 inline double3 pixel_geodetic(const ground_grid *g, double px, double py) {
-    double lon = coarse_bilinear(g->lon, g->cols, g->rows, g->step, px, py);
-    double lat = coarse_bilinear(g->lat, g->cols, g->rows, g->step, px, py);
-    double r = coarse_bilinear(g->drow, g->cols, g->rows, g->step, px, py);
-    double c = coarse_bilinear(g->dcol, g->cols, g->rows, g->step, px, py);
-    double n = coarse_bilinear(g->geoid, g->cols, g->rows, g->step, px, py);
-    double h = dem_sample(g->dem, g->dem_rows, g->dem_cols, r, c, g->bicubic) + n;
-    return (double3)(lon, lat, h);
+    coarse_cell cc = coarse_locate(g->cols, g->rows, g->step, px, py);
+    double r = coarse_apply(g->drow, cc), c = coarse_apply(g->dcol, cc);
+    double h = dem_sample(g->dem, g->dem_rows, g->dem_cols, r, c, g->bicubic) +
+               coarse_apply(g->geoid, cc);
+    return (double3)(coarse_apply(g->lon, cc), coarse_apply(g->lat, cc), h);
+}
+
+/* the ellipsoidal height only (NaN: no DEM value) */
+inline double pixel_height(const ground_grid *g, double px, double py) {
+    coarse_cell cc = coarse_locate(g->cols, g->rows, g->step, px, py);
+    double r = coarse_apply(g->drow, cc), c = coarse_apply(g->dcol, cc);
+    return dem_sample(g->dem, g->dem_rows, g->dem_cols, r, c, g->bicubic) +
+           coarse_apply(g->geoid, cc);
 }
 
 #define GROUND_ARGS                                                                           \
@@ -39,9 +45,5 @@ __kernel void tile_heights(__global double *out, int width, int height, GROUND_A
     int i = get_global_id(0);
     if (i >= width * height) return;
     GROUND_SETUP
-    double px = (double)(i % width), py = (double)(i / width);
-    double r = coarse_bilinear(gg.drow, gg.cols, gg.rows, gg.step, px, py);
-    double c = coarse_bilinear(gg.dcol, gg.cols, gg.rows, gg.step, px, py);
-    double n = coarse_bilinear(gg.geoid, gg.cols, gg.rows, gg.step, px, py);
-    out[i] = dem_sample(gg.dem, gg.dem_rows, gg.dem_cols, r, c, gg.bicubic) + n;
+    out[i] = pixel_height(&gg, (double)(i % width), (double)(i / width));
 }

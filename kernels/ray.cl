@@ -5,7 +5,7 @@
  * started where it crosses the geodetic height h_max + 1 and ends where it crosses h_min - 1
  * (eq. 11 on the ellipsoid inflated by h, then Newton on the geodetic height). Between them a
  * SAFE march: from a point whose height above the DEM is d the step is
- * clamp(d / rate, min_step, cell) with rate = 1.05 (cos theta + G sin theta) (theta the ray's
+ * max(d / rate, min_step) with rate = 1.05 (cos theta + G sin theta) (theta the ray's
  * angle from the vertical at the start, G the steepest DEM slope), one cell where the DEM has
  * no height; the first step that ends at or below the surface brackets the crossing, which is
  * bisected to hit_tol metres along the ray. No crossing -> NaN.
@@ -103,7 +103,7 @@ inline double3 ray_intersect(double3 s, double3 v, __global const float *dem, in
     double d = ray_excess(s, v, m, RAY_DEM_WINDOW);
     double lo = NAN, hi = NAN;
     for (int it = 0; it < march_max_iter; it++) {
-        double step = isfinite(d) ? clamp(d / rate, min_step, cell_m) : cell_m;
+        double step = isfinite(d) ? fmax(d / rate, min_step) : cell_m;
         double m_new = m + step;
         double d_new = ray_excess(s, v, m_new, RAY_DEM_WINDOW);
         /* as the reference: d_new NaN (outside the window, nodata) is no crossing, but one may

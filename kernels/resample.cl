@@ -7,32 +7,53 @@
  * dst_nodata in every band. Neighbours beyond the image edge are clamped to the edge pixel, then
  * to the window [row0, row0 + src_rows) x [col0, col0 + src_cols) that `src` holds (the host
  * checks that the window covers the support, so the second clamp is a safety net only).
- * Along an axis whose fraction is exactly 0 only the centre tap is used (every kernel here is
- * interpolating: the other taps have weight 0), otherwise every tap of the support is. A used tap
- * that is a source nodata pixel makes that band's result dst_nodata. Weights and sums in double. */
+ * Along an axis whose fraction x - floor(x) is 0 only the centre tap is used (every kernel here
+ * is interpolating: the other taps have weight 0); otherwise every tap of the support is. A used
+ * tap that is a source nodata pixel makes that band's result dst_nodata. Weights and sums are
+ * double, summed along samples then along lines.
+ *
+ * Speed (PoCL on CPUs): the helpers are always inlined with the tap counts as constants, and the
+ * hot path avoids calls to floor, clamp, fabs and isnan, which PoCL leaves as function calls. */
 #include "common.h"
 
 #define RESAMPLE_MAX_TAPS 6
+#define RESAMPLE_INLINE inline __attribute__((always_inline))
+#define RESAMPLE_CLAMP(x, lo, hi) ((x) < (lo) ? (lo) : ((x) > (hi) ? (hi) : (x)))
 
-/* Keys cubic convolution kernel, a = -0.5 */
-inline double resample_keys(double x) {
-    const double a = -0.5;
-    x = fabs(x);
-    if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0;
-    if (x < 2.0) return ((a * x - 5.0 * a) * x + 8.0 * a) * x - 4.0 * a;
-    return 0.0;
+/* floor(x) for |x| < 2^31 (coordinates inside the image) */
+RESAMPLE_INLINE double resample_floor(double x) {
+    double t = (double)(int)x;
+    return t > x ? t - 1.0 : t;
 }
 
-/* The taps of one axis at coordinate x for method 1-3 (nt taps, `before` of them before floor(x)):
- * window indices idx[] and weights w[]. Returns 1 when the fraction is 0: then the weights are
- * exactly 1 on the centre tap (index `before`) and 0 elsewhere, and only that tap is used. */
-inline int resample_taps(double x, const int method, const int nt, const int before, int img_n,
-                         int win0, int win_n, int *idx, double *w) {
-    double fl = floor(x);
+/* Keys cubic convolution, a = -0.5, for 0 <= x < 1 and for 1 <= x < 2 */
+RESAMPLE_INLINE double resample_keys_near(double x) {
+    const double a = -0.5;
+    return ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0;
+}
+
+RESAMPLE_INLINE double resample_keys_far(double x) {
+    const double a = -0.5;
+    return ((a * x - 5.0 * a) * x + 8.0 * a) * x - 4.0 * a;
+}
+
+/* The taps of one axis at coordinate x for methods 1-3 (nt taps, `before` of them before
+ * floor(x)): window indices idx[] and weights w[]. Returns 1 when the fraction is 0: then the
+ * weight is exactly 1 on the centre tap (index `before`) and 0 elsewhere, and only that tap is
+ * used. */
+RESAMPLE_INLINE int resample_taps(double x, const int method, const int nt, const int before,
+                                  int img_n, int win0, int win_n, int *idx, double *w) {
+    double fl = resample_floor(x);
     double f = x - fl;
+    if (f >= 1.0) { /* x in (-2^-54, 0): x - floor(x) rounds to 1 */
+        fl += 1.0;
+        f = 0.0;
+    }
     int i0 = (int)fl;
-    for (int k = 0; k < nt; k++)
-        idx[k] = clamp(clamp(i0 + k - before, 0, img_n - 1) - win0, 0, win_n - 1);
+    for (int k = 0; k < nt; k++) {
+        int t = RESAMPLE_CLAMP(i0 + k - before, 0, img_n - 1) - win0;
+        idx[k] = RESAMPLE_CLAMP(t, 0, win_n - 1);
+    }
     if (f == 0.0) {
         for (int k = 0; k < nt; k++) w[k] = k == before ? 1.0 : 0.0;
         return 1;
@@ -40,17 +61,33 @@ inline int resample_taps(double x, const int method, const int nt, const int bef
     if (method == 1) {
         w[0] = 1.0 - f;
         w[1] = f;
-    } else if (method == 2) {
-        for (int k = 0; k < nt; k++) w[k] = resample_keys(f - (double)(k - before));
+    } else if (method == 2) { /* distances 1 + f, f, 1 - f, 2 - f */
+        w[0] = resample_keys_far(1.0 + f);
+        w[1] = resample_keys_near(f);
+        w[2] = resample_keys_near(1.0 - f);
+        w[3] = resample_keys_far(2.0 - f);
     } else {
-        /* sinc(d) sinc(d / 3) at d = f - m, m = -2..3, using sin(pi (f - m)) = (-1)^m sin(pi f);
-         * d != 0 since 0 < f < 1 */
-        double s = sinpi(f), sum = 0.0;
-        for (int k = 0; k < nt; k++) {
-            int m = k - before;
+        /* sinc(d) sinc(d / 3) at d = f - m, m = -2..3 (nt = 6, before = 2). Four sines per axis:
+         * sin(pi d) = (-1)^m sin(pi f), and with t = pi f / 3, sin(pi d / 3) = sin(t - m pi / 3)
+         * from sin t and cos t, except for m = 1, which cancels as f -> 1 and is done directly.
+         * For m = 0, d = f may be tiny or denormal: Taylor series. */
+        const double c3 = 0.5, r3 = 0.86602540378443864676; /* cos, sin of pi / 3 */
+        double s = sinpi(f), st = sinpi(f / 3.0), ct = cospi(f / 3.0);
+        double s3[6] = {-c3 * st + r3 * ct, c3 * st + r3 * ct, st, sinpi((f - 1.0) / 3.0),
+                        -c3 * st - r3 * ct, -st};
+        double sum = 0.0;
+        for (int k = 0; k < 6; k++) {
+            int m = k - 2;
             double d = f - (double)m;
-            double sinc_d = ((m & 1) ? -s : s) / (M_PI * d);
-            double sinc_d3 = sinpi(d / 3.0) / (M_PI * d / 3.0);
+            double sinc_d, sinc_d3;
+            if (m == 0) {
+                double pf = M_PI * f, pf3 = pf / 3.0;
+                sinc_d = f < 1e-4 ? 1.0 - pf * pf / 6.0 : s / pf;
+                sinc_d3 = f < 3e-4 ? 1.0 - pf3 * pf3 / 6.0 : st / pf3;
+            } else {
+                sinc_d = ((m & 1) ? -s : s) / (M_PI * d);
+                sinc_d3 = s3[k] / (M_PI * d / 3.0);
+            }
             w[k] = sinc_d * sinc_d3;
             sum += w[k];
         }
@@ -59,21 +96,22 @@ inline int resample_taps(double x, const int method, const int nt, const int bef
     return 0;
 }
 
-inline int resample_is_nodata(float v, float nodata, int nodata_nan) {
-    return v == nodata || (nodata_nan && isnan(v));
+RESAMPLE_INLINE int resample_is_nodata(float v, float nodata, int nodata_nan) {
+    return v == nodata || (nodata_nan && v != v);
 }
 
-/* one point of methods 1-3 with nt x nt taps; nt and before are constants after inlining */
-inline void resample_point(__global const float *src, int bands, int src_rows, int src_cols,
-                           int row0, int col0, int img_lines, int img_samples, double line,
-                           double sample, __global float *dst, size_t n, size_t i,
-                           const int method, const int nt, const int before, float src_nodata,
-                           int has_src_nodata, float dst_nodata) {
+/* one point, methods 1-3 (nt x nt taps); method, nt and before are constants after inlining */
+RESAMPLE_INLINE void resample_point(__global const float *src, int bands, int src_rows,
+                                    int src_cols, int row0, int col0, int img_lines,
+                                    int img_samples, double line, double sample,
+                                    __global float *dst, size_t n, size_t i, const int method,
+                                    const int nt, const int before, float src_nodata,
+                                    int has_src_nodata, float dst_nodata) {
     int ri[RESAMPLE_MAX_TAPS], ci[RESAMPLE_MAX_TAPS];
     double wr[RESAMPLE_MAX_TAPS], wc[RESAMPLE_MAX_TAPS];
     int lint = resample_taps(line, method, nt, before, img_lines, row0, src_rows, ri, wr);
     int sint = resample_taps(sample, method, nt, before, img_samples, col0, src_cols, ci, wc);
-    const int nd_nan = isnan(src_nodata);
+    const int nd_nan = src_nodata != src_nodata;
     const size_t plane = (size_t)src_rows * (size_t)src_cols;
     for (int b = 0; b < bands; b++) {
         __global const float *p = src + (size_t)b * plane;
@@ -87,7 +125,7 @@ inline void resample_point(__global const float *src, int bands, int src_rows, i
                 float v = row[ci[c]];
                 int used = ur && (!sint || c == before);
                 bad |= used && has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);
-                racc += used ? wc[c] * (double)v : 0.0; /* unused taps: 0, even for NaN/inf */
+                racc += used ? wc[c] * (double)v : 0.0; /* unused taps add 0, even NaN ones */
             }
             acc += wr[r] * racc;
         }
@@ -110,14 +148,16 @@ __kernel void resample(__global const float *src, int bands, int src_rows, int s
         return;
     }
     if (method == 0) {
-        int r = clamp(clamp((int)floor(line + 0.5), 0, img_lines - 1) - row0, 0, src_rows - 1);
-        int c = clamp(clamp((int)floor(sample + 0.5), 0, img_samples - 1) - col0, 0,
-                      src_cols - 1);
-        const int nd_nan = isnan(src_nodata);
+        int r = (int)(line + 0.5), c = (int)(sample + 0.5); /* floor, as both are >= 0 */
+        r = RESAMPLE_CLAMP(r, 0, img_lines - 1) - row0;
+        c = RESAMPLE_CLAMP(c, 0, img_samples - 1) - col0;
+        r = RESAMPLE_CLAMP(r, 0, src_rows - 1);
+        c = RESAMPLE_CLAMP(c, 0, src_cols - 1);
+        const int nd_nan = src_nodata != src_nodata;
         const size_t plane = (size_t)src_rows * (size_t)src_cols;
         __global const float *p = src + (size_t)r * (size_t)src_cols + c;
         for (int b = 0; b < bands; b++) {
-            float v = p[(size_t)b * plane];
+            float v = p[b * plane];
             int bad = has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);
             dst[b * (size_t)n + i] = bad ? dst_nodata : v;
         }

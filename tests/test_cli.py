@@ -104,3 +104,34 @@ def test_missing_column_is_clear(tmp_path):
     res = CliRunner().invoke(main, ["locate", str(model), "--to", "image", "--in", "-"],
                              input="lon,lat\n1,2\n")
     assert res.exit_code == 1 and "no column 'height'" in res.output
+
+
+def test_ortho_and_compare_commands(tmp_path, simulated):
+    out = simulated("zy3-nadir", seed=9, lines=48, samples=40)
+    o = tmp_path / "o.tif"
+    rep = tmp_path / "rep.json"
+    res = _run("ortho", out / "image.tif", "--model", out / "truth.json", "--dem",
+               out / "dem.tif", "--out", o, "--resampling", "bicubic", "--co", "COMPRESS=LZW",
+               "--report", rep)
+    assert res.exit_code == 0, res.output
+    assert "grid error max" in res.output
+    r = json.loads(rep.read_text())
+    assert r["resampling"] == "bicubic" and r["grid_error_max_px"] <= 0.01
+    res = _run("compare", o, out / "texture.tif")
+    assert res.exit_code == 0 and "shift" in res.output and "PSNR" in res.output
+    cog = tmp_path / "c.tif"
+    res = _run("ortho", out / "image.tif", "--model", out / "truth.json", "--dem",
+               out / "dem.tif", "--out", cog, "--cog", "--quiet", "--mode", "exact")
+    assert res.exit_code == 0 and res.output == ""
+    import rasterio
+
+    with rasterio.open(cog) as ds:
+        assert ds.tags(ns="IMAGE_STRUCTURE").get("LAYOUT") == "COG"
+
+
+def test_ortho_bad_co_is_a_usage_error(tmp_path, simulated):
+    out = simulated("zy3-nadir", seed=9, lines=48, samples=40)
+    res = CliRunner().invoke(main, ["ortho", str(out / "image.tif"), "--model",
+                                    str(out / "truth.json"), "--dem", str(out / "dem.tif"),
+                                    "--out", str(tmp_path / "o.tif"), "--co", "COMPRESS"])
+    assert res.exit_code == 2 and "KEY=VALUE" in res.output

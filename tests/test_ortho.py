@@ -238,10 +238,8 @@ def test_bad_inputs_fail_before_work(simulated, tmp_path):
 
 def test_interrupted_run_leaves_no_output(simulated, tmp_path, monkeypatch):
     out = simulated("zy3-nadir", seed=2)
-    import orthorect.engine.resample as rs
-
     calls = {"n": 0}
-    real = rs.resample
+    real = TileKernels.resample_buffer
 
     def failing(*a, **k):
         calls["n"] += 1
@@ -249,7 +247,7 @@ def test_interrupted_run_leaves_no_output(simulated, tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(*a, **k)
 
-    monkeypatch.setattr(rs, "resample", failing)
+    monkeypatch.setattr(TileKernels, "resample_buffer", failing)
     with pytest.raises(KeyboardInterrupt):
         orthorectify(out / "image.tif", out / "truth.json", out / "dem.tif",
                      tmp_path / "o.tif", OrthoOptions(tile=32))

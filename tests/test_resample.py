@@ -19,12 +19,13 @@ ND = -9999.0
 
 @pytest.fixture(scope="module")
 def engine():
-    from orthorect.engine.device import DeviceError, get_engine
+    from orthorect.engine.device import DeviceError, get_engine, list_devices
 
     try:
-        return get_engine()
+        list_devices()
     except DeviceError as exc:  # pragma: no cover - depends on the machine
-        pytest.skip(f"no OpenCL device: {exc}")
+        pytest.skip(f"no OpenCL platform: {exc}")
+    return get_engine()   # a kernel that does not build is a failure, not a skip
 
 
 def kernel(engine, src, coords, method, src_nodata=None, dst_nodata=ND, row0=0, col0=0,
@@ -53,6 +54,11 @@ def edge_coords(rng, lines: int, samples: int, n: int) -> np.ndarray:
                 0, samples - 1, -0.25, samples - 0.75]
     grid = np.array([(a, b) for a in bounds_l for b in bounds_s])
     c[3 * k:3 * k + grid.shape[0]] = grid
+    # fractions near 0 and 1, and where the kernel's Lanczos sinc(d / 3) changes formula
+    tiny = [-1e-17, -1e-300, 1e-300, 5e-324, 1 - 1e-16, 2 + 1e-15, 3e-4 * (1 - 1e-15),
+            3e-4 * (1 + 1e-15)]
+    start = 3 * k + grid.shape[0]
+    c[start:start + 64] = [(a, b) for a in tiny for b in tiny]
     c[-20:-10, 0] = np.nan
     c[-10:, 1] = np.nan
     return c
@@ -165,8 +171,12 @@ def test_too_small_window_raises(engine, method, side):
     l1 -= side == "bottom"
     s0 += side == "left"
     s1 -= side == "right"
+    win = np.ascontiguousarray(img[:, l0:l1, s0:s1])
     with pytest.raises(rs.WindowError, match=r"needs image lines .* source window holds"):
-        kernel(engine, img[:, l0:l1, s0:s1], coords, method, row0=l0, col0=s0, size=(50, 50))
+        kernel(engine, win, coords, method, row0=l0, col0=s0, size=(50, 50))
+    # and the missing pixels were needed: run the kernel anyway (it clamps to the window)
+    clamped = rs._launch(engine, win, l0, s0, 50, 50, coords, rs.METHODS[method], None, ND)
+    assert not np.array_equal(clamped, kernel(engine, img, coords, method))
 
 
 def test_window_outside_the_image_raises(engine):
@@ -286,6 +296,7 @@ def test_nodata_in_support(engine, method):
     bad = touches(coords[:, 0]) & touches(coords[:, 1])
     np.testing.assert_array_equal(out[0] == ND, bad)
     assert not (out[1] == ND).any()
+    assert not (kernel(engine, src, coords, method, None) == ND).any()   # no nodata given
     assert np.abs(out[:, ~bad] - 7.0).max() <= 4 * np.spacing(np.float32(7.0))
 
 

@@ -127,9 +127,13 @@ def program_source() -> str:
     return "\n".join(parts)
 
 
-@functools.lru_cache(maxsize=4)
 def get_engine(spec: str | None = None) -> Engine:
     """The engine for a device spec, built once per process (programs are cached)."""
+    return _engine(spec or os.environ.get("ORTHORECT_DEVICE") or None)
+
+
+@functools.lru_cache(maxsize=4)
+def _engine(spec: str | None) -> Engine:
     import pyopencl as cl
 
     dev = choose_device(spec)

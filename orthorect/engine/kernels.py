@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +24,15 @@ def launch(eng: Engine, name: str, n: int, *args) -> None:
     if eng.device.type & cl.device_type.CPU:
         local = (128,)
         n = -(-n // 128) * 128
+    timings = eng.__dict__.get("timings")
+    if timings is None:
+        eng.kernel(name)(eng.queue, (max(n, 1),), local, *args)
+        return
+    eng.queue.finish()  # benchmarks: time each kernel alone (engine.timings = {})
+    t0 = time.perf_counter()
     eng.kernel(name)(eng.queue, (max(n, 1),), local, *args)
+    eng.queue.finish()
+    timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
 
 
 @dataclass
@@ -40,6 +49,8 @@ class DeviceTables:
     corr: object
     guess: object
     limit: float
+    lines: int = 0  # image size, for the callers' window checks
+    samples: int = 0
 
     @classmethod
     def upload(cls, tm: TableModel, engine: Engine | None = None) -> DeviceTables:
@@ -60,7 +71,8 @@ class DeviceTables:
         guess = np.concatenate([centre, sol.ravel()])
         return cls(eng, buf(lt.positions), buf(lt.rotations.reshape(-1, 9)), lt.first_line,
                    lt.n, buf(np.stack([dt.psi_x, dt.psi_y], axis=1)), dt.psi_x.size,
-                   buf(corr), buf(guess), float(max(tm.lines, tm.samples)))
+                   buf(corr), buf(guess), float(max(tm.lines, tm.samples)), tm.lines,
+                   tm.samples)
 
     def args(self, tol: float = 1e-8, max_iter: int = 30) -> list:
         return [self.line_pos, self.line_rot, np.int32(self.first_line),
@@ -141,6 +153,77 @@ class TileKernels:
                *self.ground_args(cg), *self.t.args(tol))
         cl.enqueue_copy(self.eng.queue, out, buf)
         return out if idx is not None else out.reshape(height, width, 2)
+
+    def grid_at(self, cg, width: int, idx: np.ndarray, nodes: np.ndarray, gstep: float,
+                h0: float, dh: float) -> np.ndarray:
+        """Grid coordinates at the flat pixel indices ``idx`` (heights computed there)."""
+        import pyopencl as cl
+
+        k, gy, gx, _ = nodes.shape
+        out = np.empty((idx.size, 2))
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.WRITE_ONLY, out.nbytes)
+        launch(self.eng, "ortho_grid_at", idx.size, buf, np.int32(width),
+               self._buf(idx, dtype=np.int32), np.int32(idx.size), *self.ground_args(cg),
+               self._buf(nodes), np.int32(gx), np.int32(gy), np.int32(k), np.float64(gstep),
+               np.float64(h0), np.float64(dh))
+        cl.enqueue_copy(self.eng.queue, out, buf)
+        return out
+
+    def heights_buffer(self, cg, height: int, width: int):
+        """Heights of every tile pixel, left on the device."""
+        import pyopencl as cl
+
+        n = height * width
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, n * 8)
+        launch(self.eng, "tile_heights", n, buf, np.int32(width), np.int32(height),
+               *self.ground_args(cg))
+        return buf
+
+    def grid_buffer(self, cg, height: int, width: int, nodes: np.ndarray, gstep: float,
+                    h0: float, dh: float):
+        """Grid coordinates of every tile pixel (heights computed in the same pass), left on
+        the device (n x 2 doubles)."""
+        import pyopencl as cl
+
+        k, gy, gx, _ = nodes.shape
+        n = height * width
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, n * 16)
+        launch(self.eng, "ortho_grid_fused", n, buf, np.int32(width), np.int32(height),
+               *self.ground_args(cg), self._buf(nodes), np.int32(gx), np.int32(gy),
+               np.int32(k), np.float64(gstep), np.float64(h0), np.float64(dh))
+        return buf
+
+    def exact_buffer(self, cg, height: int, width: int, start, tol: float = 1e-8):
+        """Exact coordinates of every tile pixel (Newton from ``start``), left on the device."""
+        import pyopencl as cl
+
+        n = height * width
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, n * 16)
+        launch(self.eng, "ortho_exact", n, buf, np.int32(width), np.int32(height),
+               self._buf(np.zeros(1), dtype=np.int32), np.int32(0), start, np.int32(1),
+               *self.ground_args(cg), *self.t.args(tol))
+        return buf
+
+    def resample_buffer(self, coords_buf, n: int, src: np.ndarray, row0: int, col0: int,
+                        img_lines: int, img_samples: int, method: int,
+                        src_nodata: float | None, dst_nodata: float) -> np.ndarray:
+        """resample.cl on device-resident coordinates: (bands, n) float32."""
+        import pyopencl as cl
+
+        src = np.ascontiguousarray(src, dtype=np.float32)
+        bands, rows, cols = src.shape
+        out = np.empty((bands, n), dtype=np.float32)
+        mf = cl.mem_flags
+        b_src = cl.Buffer(self.eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=src)
+        b_out = cl.Buffer(self.eng.context, mf.WRITE_ONLY, out.nbytes)
+        has_nd = src_nodata is not None
+        launch(self.eng, "resample", n, b_src, np.int32(bands), np.int32(rows), np.int32(cols),
+               np.int32(row0), np.int32(col0), np.int32(img_lines), np.int32(img_samples),
+               coords_buf, b_out, np.int32(n), np.int32(method),
+               np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
+               np.float32(dst_nodata))
+        cl.enqueue_copy(self.eng.queue, out, b_out)
+        return out
 
     def grid(self, h_buf, height: int, width: int, nodes: np.ndarray, gstep: float,
              h0: float, dh: float, keep: bool = False):

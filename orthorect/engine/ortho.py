@@ -160,49 +160,117 @@ def _grid_nodes(kern: TileKernels, geo: Geodesy, row0: int, col0: int, height: i
     return inverse_points(kern.t, xyz)
 
 
-def tile_coords(kern: TileKernels, geo: Geodesy, cg: CoarseGrids, tile: tuple[int, int, int, int],
-                opts: OrthoOptions, rng: np.random.Generator
-                ) -> tuple[np.ndarray, TileReport]:
-    """Source (line, sample) of every pixel of a tile, and what the grid achieved."""
+def dem_range(dem: Dem, cg: CoarseGrids, bicubic: bool) -> tuple[float, float] | None:
+    """Ellipsoidal height range under a tile from the DEM cells it covers (no pixel pass).
+
+    Bilinear values lie within their cells' values; bicubic may overshoot, so its range is
+    widened by 10 %. None when the tile has no DEM value.
+    """
+    z = dem.grid.data
+    r0 = max(0, int(np.floor(np.nanmin(cg.drow))) - 2)
+    r1 = min(z.shape[0], int(np.ceil(np.nanmax(cg.drow))) + 3)
+    c0 = max(0, int(np.floor(np.nanmin(cg.dcol))) - 2)
+    c1 = min(z.shape[1], int(np.ceil(np.nanmax(cg.dcol))) + 3)
+    if r1 <= r0 or c1 <= c0:
+        return None
+    w = z[r0:r1, c0:c1]
+    if not np.any(np.isfinite(w)):
+        return None
+    lo, hi = float(np.nanmin(w)), float(np.nanmax(w))
+    if bicubic:
+        pad = 0.1 * (hi - lo)
+        lo, hi = lo - pad, hi + pad
+    return lo + float(cg.geoid.min()) - 1.0, hi + float(cg.geoid.max()) + 1.0
+
+
+@dataclass
+class TileGeometry:
+    """What a tile's resampling needs: coordinates on the device and the source window."""
+
+    coords: object | None  # device buffer (n x 2 doubles), None: the tile is all nodata
+    window: tuple[int, int, int, int] | None  # line0, line1, sample0, sample1 (half-open)
+    report: TileReport
+
+
+def _window(nodes: np.ndarray, model_lines: int, model_samples: int, margin: int
+            ) -> tuple[int, int, int, int] | None:
+    """Source window from the grid nodes (the interpolation stays within a few px of them)."""
+    ok = np.all(np.isfinite(nodes), axis=-1)
+    if not np.any(ok):
+        return None
+    ln, sn = nodes[..., 0][ok], nodes[..., 1][ok]
+    a0 = max(0, int(np.floor(ln.min())) - margin)
+    a1 = min(model_lines, int(np.ceil(ln.max())) + margin + 1)
+    b0 = max(0, int(np.floor(sn.min())) - margin)
+    b1 = min(model_samples, int(np.ceil(sn.max())) + margin + 1)
+    if a1 <= a0 or b1 <= b0:
+        return None
+    return a0, a1, b0, b1
+
+
+def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
+                  tile: tuple[int, int, int, int], opts: OrthoOptions, rng: np.random.Generator,
+                  margin: int) -> TileGeometry:
+    """Source coordinates of every pixel of a tile, kept on the device, and the grid's error.
+
+    Grid mode: the 3-D grid is refined until its error, measured against the exact inverse at
+    ``opts.error_samples`` random pixels, is within ``opts.tolerance``. Exact mode: Newton per
+    pixel from the grid's coordinates.
+    """
     row0, col0, height, width = tile
     rep = TileReport(row0, col0, height, width)
-    h_buf, h = kern.heights(cg, height, width)
-    finite = np.isfinite(h)
-    if not np.any(finite):
-        return np.full((height, width, 2), np.nan), rep
-    h0, h1 = float(np.min(h[finite])) - 1.0, float(np.max(h[finite])) + 1.0
+    hr = dem_range(geo.dem, cg, opts.dem_bicubic)
+    if hr is None:
+        return TileGeometry(None, None, rep)
+    h0, h1 = hr
     step = float(min(64, max(height, width) - 1 or 1))
     levels = 2 if h1 - h0 < 50 else 3
+    sm = kern.t
 
-    def grid(keep: bool = False):
+    def nodes_for() -> np.ndarray:
         hs = np.linspace(h0, h1, levels)
-        nodes = _grid_nodes(kern, geo, row0, col0, height, width, step, hs)
-        return kern.grid(h_buf, height, width, nodes, step, h0, (h1 - h0) / (levels - 1),
-                         keep=keep)
+        return _grid_nodes(kern, geo, row0, col0, height, width, step, hs)
 
+    nodes = nodes_for()
+    if opts.mode == "grid":
+        n = min(opts.error_samples, height * width)
+        idx = rng.choice(height * width, size=n, replace=False).astype(np.int32)
+        exact = kern.exact(cg, height, width, idx=idx)
+        ok = np.all(np.isfinite(exact), axis=1)
+        for _ in range(8):
+            got = kern.grid_at(cg, width, idx, nodes, step, h0, (h1 - h0) / (levels - 1))
+            e = np.hypot(*(got[ok] - exact[ok]).T) if np.any(ok) else np.zeros(1)
+            rep.grid_step, rep.levels = step, levels
+            rep.err_max_px = float(np.max(e))
+            rep.err_rms_px = float(np.sqrt(np.mean(e * e)))
+            if rep.err_max_px <= opts.tolerance or step <= 4:
+                break
+            # height levels are cheap, refine them first, then the x, y step
+            if levels < 5:
+                levels += 1
+            else:
+                step = max(4.0, step / 2)
+            nodes = nodes_for()
+    win = _window(nodes, sm.lines, sm.samples, margin + 8)
+    if win is None:
+        return TileGeometry(None, None, rep)
+    coords = kern.grid_buffer(cg, height, width, nodes, step, h0, (h1 - h0) / (levels - 1))
     if opts.mode == "exact":
-        # Newton per pixel, started from the coarse grid's coordinates (2-3 iterations)
-        _, start = grid(keep=True)
-        return kern.exact(cg, height, width, start=start), rep
-    n = min(opts.error_samples, int(finite.sum()))
-    idx = rng.choice(np.flatnonzero(finite.ravel()), size=n, replace=False).astype(np.int32)
-    exact = kern.exact(cg, height, width, idx=idx)
-    ok = np.all(np.isfinite(exact), axis=1)
-    for _ in range(8):
-        coords = grid()
-        got = coords.reshape(-1, 2)[idx]
-        e = np.hypot(*(got[ok] - exact[ok]).T) if np.any(ok) else np.zeros(1)
-        rep.grid_step, rep.levels = step, levels
-        rep.err_max_px = float(np.max(e))
-        rep.err_rms_px = float(np.sqrt(np.mean(e * e)))
-        if rep.err_max_px <= opts.tolerance or step <= 4:
-            break
-        # refine the dimension that helps: height levels are cheap, try them first
-        if levels < 5:
-            levels += 1
-        else:
-            step = max(4.0, step / 2)
-    return coords, rep
+        coords = kern.exact_buffer(cg, height, width, coords)
+    return TileGeometry(coords, win, rep)
+
+
+def tile_coords(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
+                tile: tuple[int, int, int, int], opts: OrthoOptions, rng: np.random.Generator
+                ) -> tuple[np.ndarray, TileReport]:
+    """Source (line, sample) of every pixel of a tile on the host (tests, diagnostics)."""
+    import pyopencl as cl
+
+    g = tile_geometry(kern, geo, cg, tile, opts, rng, margin=0)
+    out = np.full((tile[2], tile[3], 2), np.nan)
+    if g.coords is not None:
+        cl.enqueue_copy(kern.eng.queue, out, g.coords)
+    return out, g.report
 
 
 def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorModel,
@@ -213,7 +281,7 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
 
     Returns a report: output grid, timings, throughput, grid error per tile and overall.
     """
-    from .resample import METHODS, resample, support_margin, to_dtype
+    from .resample import METHODS, support_margin, to_dtype
 
     opts = opts or OrthoOptions()
     t_start = time.perf_counter()
@@ -239,6 +307,7 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
     kern = TileKernels(dev, d.grid.data, bicubic=opts.dem_bicubic)
     geo = Geodesy(grid, d)
     method = opts.resampling
+    code = METHODS[method]
     margin = support_margin(method) + 1
     profile = {
         "driver": "GTiff", "width": grid.width, "height": grid.height, "count": bands,
@@ -252,7 +321,6 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
     reports: list[TileReport] = []
     rng = np.random.default_rng(0)
     source = _Source(str(image))
-    t_kernel = 0.0
     out = Path(out)
     final = out
     with atomic_path(out) as tmp:
@@ -262,43 +330,29 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
             writes = []
 
             def finish(job) -> None:
-                nonlocal t_kernel
-                (r0, c0, hh, ww), coords, win, fut = job
+                (r0, c0, hh, ww), tg, fut = job
                 data = fut.result() if fut is not None else None
-                t0 = time.perf_counter()
                 if data is None:
-                    vals = np.full((bands, hh, ww), nodata, dtype=np.float32)
+                    vals = np.full((bands, hh * ww), nodata, dtype=np.float32)
                 else:
-                    vals = resample(data, win[0], win[1], sm.lines, sm.samples, coords, method,
-                                    src_nodata, nodata, engine=eng)
-                t_kernel += time.perf_counter() - t0
+                    vals = kern.resample_buffer(tg.coords, hh * ww, data, tg.window[0],
+                                                tg.window[2], sm.lines, sm.samples, code,
+                                                src_nodata, nodata)
                 block = to_dtype(vals, dtype, nodata).reshape(bands, hh, ww)
                 writes.append(writer.submit(dst.write, block, window=Window(c0, r0, ww, hh)))
 
             for done, tile in enumerate(tiles, start=1):
                 r0, c0, hh, ww = tile
-                t0 = time.perf_counter()
                 cg = coarse_grids(geo, r0, c0, hh, ww)
-                coords, rep = tile_coords(kern, geo, cg, tile, opts, rng)
-                t_kernel += time.perf_counter() - t0
-                reports.append(rep)
-                fin = np.isfinite(coords[..., 0]) & np.isfinite(coords[..., 1])
-                inside = fin & (coords[..., 0] >= -0.5) & (coords[..., 0] <= sm.lines - 0.5) \
-                    & (coords[..., 1] >= -0.5) & (coords[..., 1] <= sm.samples - 0.5)
-                fut, win = None, (0, 0)
-                if np.any(inside):
-                    cl_ = coords[..., 0][inside]
-                    cs_ = coords[..., 1][inside]
-                    a0 = max(0, int(math.floor(cl_.min())) - margin)
-                    a1 = min(sm.lines, int(math.ceil(cl_.max())) + margin + 1)
-                    b0 = max(0, int(math.floor(cs_.min())) - margin)
-                    b1 = min(sm.samples, int(math.ceil(cs_.max())) + margin + 1)
-                    win = (a0, b0)
+                tg = tile_geometry(kern, geo, cg, tile, opts, rng, margin)
+                reports.append(tg.report)
+                fut = None
+                if tg.window is not None:
+                    a0, a1, b0, b1 = tg.window
                     fut = reader.submit(source.read, a0, b0, a1 - a0, b1 - b0)
-                coords = np.where(inside[..., None], coords, np.nan)
                 if pending is not None:
                     finish(pending)
-                pending = (tile, coords, win, fut)
+                pending = (tile, tg, fut)
                 if progress is not None:
                     progress(done, len(tiles))
             if pending is not None:
@@ -335,7 +389,6 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
         "height": grid.height, "bounds": [grid.west, grid.north - grid.height * grid.res,
                                           grid.west + grid.width * grid.res, grid.north],
         "tiles": len(tiles), "seconds": elapsed, "mpx_per_s": npx / elapsed / 1e6,
-        "kernel_seconds": t_kernel, "kernel_mpx_per_s": npx / max(t_kernel, 1e-9) / 1e6,
         **summary,
         "tile_reports": [asdict(r) for r in reports],
     }

@@ -60,6 +60,8 @@ def _resample_axis(x: np.ndarray, method: str, img_n: int, win0: int,
     else:
         fl = np.floor(x)
         frac = x - fl
+        wrap = frac >= 1.0                  # x in (-2**-54, 0): x - floor(x) rounds to 1
+        fl, frac = np.where(wrap, fl + 1.0, fl), np.where(wrap, 0.0, frac)
         offsets, w = resample_weights(method, frac)
         idx = fl[:, None] + offsets
         # an integer coordinate uses its centre tap only

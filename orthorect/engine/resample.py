@@ -9,13 +9,13 @@ replication, nodata).
 from __future__ import annotations
 
 import math
-import threading
 
 import numpy as np
 import numpy.typing as npt
 
 from ..errors import OrthorectError
 from .device import Engine, get_engine
+from .kernels import launch
 
 METHODS = {"nearest": 0, "bilinear": 1, "bicubic": 2, "lanczos": 3}
 
@@ -27,10 +27,6 @@ _MARGIN = {"nearest": 1, "bilinear": 1, "bicubic": 2, "lanczos": 3}
 _TAPS = {"bilinear": (0, 1), "bicubic": (1, 2), "lanczos": (2, 3)}
 
 _INT32_MAX = 2**31 - 1
-
-
-_KERNELS: dict[int, tuple[object, object]] = {}  # id(program) -> (program, kernel)
-_LOCK = threading.Lock()
 
 
 class WindowError(OrthorectError, ValueError):
@@ -89,14 +85,27 @@ def source_window(coords: np.ndarray, method: str, img_lines: int,
     """
     _check_method(method)
     pts = np.asarray(coords, dtype=np.float64).reshape(-1, 2)
-    line, sample = pts[:, 0], pts[:, 1]
-    inside = ((line >= -0.5) & (line <= img_lines - 0.5)
-              & (sample >= -0.5) & (sample <= img_samples - 0.5))
-    if not inside.any():
+    if pts.shape[0] == 0:
         return None
-    l0, l1 = _axis_range(float(line[inside].min()), float(line[inside].max()), method, img_lines)
-    s0, s1 = _axis_range(float(sample[inside].min()), float(sample[inside].max()), method,
-                         img_samples)
+    line, sample = pts[:, 0], pts[:, 1]
+    lb = (float(line.min()), float(line.max()))
+    sb = (float(sample.min()), float(sample.max()))
+    # fast path: every point inside (a NaN makes min and max NaN and fails the test)
+    if not (-0.5 <= lb[0] and lb[1] <= img_lines - 0.5
+            and -0.5 <= sb[0] and sb[1] <= img_samples - 0.5):
+        inside = (line >= -0.5) & (line <= img_lines - 0.5)
+        inside &= sample >= -0.5
+        inside &= sample <= img_samples - 0.5
+        if not inside.any():
+            return None
+
+        def bounds(x: np.ndarray) -> tuple[float, float]:
+            return (float(np.min(x, where=inside, initial=np.inf)),
+                    float(np.max(x, where=inside, initial=-np.inf)))
+
+        lb, sb = bounds(line), bounds(sample)
+    l0, l1 = _axis_range(*lb, method, img_lines)
+    s0, s1 = _axis_range(*sb, method, img_samples)
     return l0, l1 + 1, s0, s1 + 1
 
 
@@ -117,16 +126,10 @@ def _launch(eng: Engine, src: np.ndarray, row0: int, col0: int, img_lines: int,
     b_pts = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pts)
     b_out = cl.Buffer(eng.context, mf.WRITE_ONLY, out.nbytes)
     has_nd = src_nodata is not None
-    with _LOCK:  # one kernel object per program: its arguments are set, then it is enqueued
-        prg_kernel = _KERNELS.get(id(eng.program))
-        if prg_kernel is None or prg_kernel[0] is not eng.program:
-            prg_kernel = _KERNELS[id(eng.program)] = (eng.program,
-                                                      cl.Kernel(eng.program, "resample"))
-        prg_kernel[1](eng.queue, (n,), None, b_src, np.int32(bands), np.int32(rows),
-                      np.int32(cols), np.int32(row0), np.int32(col0), np.int32(img_lines),
-                      np.int32(img_samples), b_pts, b_out, np.int32(n), np.int32(method),
-                      np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
-                      np.float32(dst_nodata))
+    launch(eng, "resample", n, b_src, np.int32(bands), np.int32(rows), np.int32(cols),
+           np.int32(row0), np.int32(col0), np.int32(img_lines), np.int32(img_samples), b_pts,
+           b_out, np.int32(n), np.int32(method), np.float32(src_nodata if has_nd else 0.0),
+           np.int32(has_nd), np.float32(dst_nodata))
     cl.enqueue_copy(eng.queue, out, b_out)
     return out
 

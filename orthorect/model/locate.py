@@ -3,7 +3,7 @@
 * :func:`ground_at_height` -- seed 000 eq. 11 (ray ∩ ellipsoid inflated by ``h``) as the first
   guess, then Newton along the ray on the geodetic height until it is within 0.1 mm of ``h``.
 * :func:`intersect_dem` -- march along the ray from above the DEM's maximum to below its minimum
-  in safe steps (never past a crossing, never longer than a DEM cell), take the first sign
+  in safe steps (never past a crossing), take the first sign
   change of ``h_ray − h_dem`` (the visible surface), refine by bisection to 0.1 mm along the ray.
 * :func:`image_from_ground` -- Newton on the two angle residuals (camera-frame direction of the
   ground point vs. the detector's look direction), 2×2 finite-difference Jacobian, started from an
@@ -98,10 +98,10 @@ def intersect_rays(position: np.ndarray, direction: np.ndarray, dem: Dem,
     The march is *safe*: from a point whose height above the DEM is ``d``, the ray cannot meet
     the surface before ``d / L`` further along, where ``L = cos θ + G sin θ`` bounds how fast the
     height excess can shrink (``θ`` the ray's angle from the vertical, ``G`` the steepest slope
-    of the bilinear DEM surface). Steps are ``max(d / L, min_step)`` and never longer than a DEM
-    cell, so no crossing is stepped over unless the ray dips under the surface for less than
-    ``min_step`` (1 cm) -- a fixed step of one cell misses ridges grazed at ±22°. Where the ray is
-    outside the DEM (no height) it steps one cell. The bracketed crossing is then bisected to
+    of the bilinear DEM surface). Steps are ``max(d / L, min_step)``, so no crossing is stepped
+    over unless the ray dips under the surface for less than ``min_step`` (1 cm) -- a fixed step
+    of one cell misses ridges grazed at ±22°. Where the ray is outside the DEM (no height) it
+    steps one cell. The bracketed crossing is then bisected to
     ``tol`` along the ray.
     """
     n = position.shape[0]
@@ -130,7 +130,7 @@ def intersect_rays(position: np.ndarray, direction: np.ndarray, dem: Dem,
         if active.size == 0:
             break
         da = d[active]
-        step = np.where(np.isfinite(da), np.clip(da / rate[active], min_step, cell), cell)
+        step = np.where(np.isfinite(da), np.maximum(da / rate[active], min_step), cell)
         m_new = m[active] + step
         d_new = excess(m_new, active)
         hit = d_new <= 0

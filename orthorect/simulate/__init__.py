@@ -104,17 +104,51 @@ def footprint_bounds(model: SensorModel, h_lo: float, h_hi: float, margin: float
     return lon.min() - dx, lat.min() - dy, lon.max() + dx, lat.max() + dy
 
 
+KERNEL_RENDER_PIXELS = 2_000_000
+
+
 def render(model: SensorModel, dem: Dem, tex: Grid, rows_per_chunk: int = 64) -> np.ndarray:
-    """Raw image through ``model``: DEM ray intersection per pixel, texture sampled there."""
+    """Raw image through ``model``: DEM ray intersection per pixel, texture sampled there.
+
+    Scenes up to ``KERNEL_RENDER_PIXELS`` use the direct numpy model (independent of the
+    engine's tables); larger ones the ray kernel on the line + detector tables (ray.cl), whose
+    agreement with the direct model is measured in the tests (~1e-7 m, 1.7 mm at slerp kinks).
+    """
     out = np.zeros((model.lines, model.samples), dtype=np.float64)
     ss = np.arange(model.samples, dtype=np.float64)
+    locate = lambda lg, sg: intersect_dem(model, lg, sg, dem)  # noqa: E731
+    if model.lines * model.samples > KERNEL_RENDER_PIXELS:
+        from ..engine.kernels import DeviceTables
+        from ..engine.ray import intersect_dem_device
+        from ..model.tables import TableModel
+
+        dev = DeviceTables.upload(TableModel(model))
+        locate = lambda lg, sg: intersect_dem_device(dev, lg, sg, dem)  # noqa: E731
+        rows_per_chunk = max(rows_per_chunk, 1_000_000 // model.samples)
     for l0 in range(0, model.lines, rows_per_chunk):
         ll = np.arange(l0, min(l0 + rows_per_chunk, model.lines), dtype=np.float64)
         lg, sg = np.meshgrid(ll, ss, indexing="ij")
-        p = intersect_dem(model, lg, sg, dem)
+        p = locate(lg, sg)
         lon, lat, _ = ecef_to_geodetic(p)
         out[l0:l0 + ll.size] = tex.sample(lon, lat)
     return out
+
+
+def write_procedural_image(path: Path, lines: int, samples: int, rows: int = 512) -> None:
+    """A uint16 raw image made in image space, written in strips (memory ~ one strip)."""
+    import rasterio
+    import rasterio.windows
+
+    profile = {"driver": "GTiff", "width": samples, "height": lines, "count": 1,
+               "dtype": "uint16", "nodata": 0, "tiled": True, "blockxsize": 512,
+               "blockysize": 512, "BIGTIFF": "IF_SAFER"}
+    cols = np.arange(samples)[None, :]
+    with atomic_path(path) as tmp, rasterio.open(tmp, "w", **profile) as ds:
+        for r0 in range(0, lines, rows):
+            r = np.arange(r0, min(r0 + rows, lines))[:, None]
+            img = 500 + 300 * np.sin(r / 37.0) * np.cos(cols / 23.0) + (r * 7 + cols * 3) % 97
+            ds.write(np.rint(img).astype(np.uint16)[None],
+                     window=rasterio.windows.Window(0, r0, samples, r.shape[0]))
 
 
 def make_gcps(model: SensorModel, dem: Dem, opts: SimulationOptions,
@@ -183,21 +217,20 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     write_geotiff(out / "dem.tif", heights.astype(np.float32), tr, "EPSG:4326", nodata=-32768.0)
     dem = Dem(Grid(heights, tr, "EPSG:4326", str(out / "dem.tif")))
 
-    # texture at about half the ground sample distance
-    ttr, tny, tnx = terrain.grid_for(bounds, min(sensor.gsd_across, sensor.gsd_along) / 2)
-    tex = terrain.texture(rng, tny, tnx)
-    write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326")
-    tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
-
+    holes = 0
     if opts.render:
+        # texture at about half the ground sample distance
+        ttr, tny, tnx = terrain.grid_for(bounds, min(sensor.gsd_across, sensor.gsd_along) / 2)
+        tex = terrain.texture(rng, tny, tnx)
+        write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326")
+        tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
         img = render(model, dem, tex_grid)
+        bad = ~np.isfinite(img)
+        holes = int(bad.sum())
+        raw = np.where(bad, 0, np.rint(img)).astype(np.uint16)
+        write_geotiff(out / "image.tif", raw, nodata=0)
     else:  # not the texture seen through the model: only the geometry files are truth
-        rows = np.arange(opts.lines)[:, None]
-        cols = np.arange(opts.samples)[None, :]
-        img = 500 + 300 * np.sin(rows / 37.0) * np.cos(cols / 23.0) + (rows * 7 + cols * 3) % 97
-    holes = ~np.isfinite(img)
-    raw = np.where(holes, 0, np.rint(img)).astype(np.uint16)
-    write_geotiff(out / "image.tif", raw, nodata=0)
+        write_procedural_image(out / "image.tif", opts.lines, opts.samples)
 
     gcps = make_gcps(model, dem, opts, rng)
     write_gcps(out / "gcps.csv", gcps)
@@ -206,5 +239,5 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     return {
         "outdir": str(out), "sensor": sensor.name, "lines": opts.lines,
         "samples": opts.samples, "dem_cells": [ny, nx], "relief_m": relief,
-        "holes": int(holes.sum()), "gcps": len(gcps), "injected": injected,
+        "holes": holes, "gcps": len(gcps), "injected": injected,
     }
