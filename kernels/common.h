@@ -13,6 +13,12 @@
 #define WGS84_E2 (WGS84_F * (2.0 - WGS84_F))
 #define DEG2RAD 0.017453292519943295
 
+/* PoCL (CPU) leaves floor/clamp/isfinite as real calls in vectorised loops: these macros are
+ * plain arithmetic. FLOOR_NONNEG is floor for x >= 0 only. */
+#define CLAMPI(v, lo, hi) ((v) < (lo) ? (lo) : ((v) > (hi) ? (hi) : (v)))
+#define FLOOR_NONNEG(x) ((int)(x))
+#define IS_NUM(x) ((x) == (x))
+
 /* geodetic (radians, metres) -> ECEF (metres) */
 inline double3 geodetic_to_ecef(double lon, double lat, double h) {
     double sl = sin(lat), cl = cos(lat);
@@ -108,9 +114,9 @@ typedef struct {
 } coarse_cell;
 
 inline coarse_cell coarse_locate(int cols, int rows, double step, double px, double py) {
-    double fx = px / step, fy = py / step;
-    int ix = clamp((int)floor(fx), 0, cols - 2);
-    int iy = clamp((int)floor(fy), 0, rows - 2);
+    double fx = px / step, fy = py / step; /* tile pixels: >= 0 */
+    int ix = CLAMPI(FLOOR_NONNEG(fx), 0, cols - 2);
+    int iy = CLAMPI(FLOOR_NONNEG(fy), 0, rows - 2);
     coarse_cell c = {iy * cols + ix, cols, fx - ix, fy - iy};
     return c;
 }

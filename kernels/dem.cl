@@ -6,8 +6,8 @@
 
 inline double dem_bilinear(__global const float *z, int rows, int cols, double row, double col) {
     if (!(row >= 0.0 && col >= 0.0 && row <= rows - 1 && col <= cols - 1)) return NAN;
-    int r = clamp((int)floor(row), 0, rows - 2);
-    int c = clamp((int)floor(col), 0, cols - 2);
+    int r = CLAMPI(FLOOR_NONNEG(row), 0, rows - 2);
+    int c = CLAMPI(FLOOR_NONNEG(col), 0, cols - 2);
     double fr = row - r, fc = col - c;
     __global const float *p = z + r * cols + c;
     double v = ((double)p[0] * (1.0 - fc) + (double)p[1] * fc) * (1.0 - fr) +

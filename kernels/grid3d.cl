@@ -36,9 +36,9 @@ __kernel void ortho_exact(__global double *out, int width, int height,
  * levels h_k = h0 + k*dh: bilinear in x, y, Lagrange through the K levels at height h */
 inline double2 grid_coords(__global const double *grid, int gx, int gy, int levels, double gstep,
                            double h0, double dh, double px, double py, double h) {
-    double fx = px / gstep, fy = py / gstep;
-    int ix = clamp((int)floor(fx), 0, gx - 2);
-    int iy = clamp((int)floor(fy), 0, gy - 2);
+    double fx = px / gstep, fy = py / gstep; /* tile pixels: >= 0 */
+    int ix = CLAMPI(FLOOR_NONNEG(fx), 0, gx - 2);
+    int iy = CLAMPI(FLOOR_NONNEG(fy), 0, gy - 2);
     double ax = fx - ix, ay = fy - iy;
     double w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
     double t = levels > 1 ? (h - h0) / dh : 0.0;
@@ -82,7 +82,7 @@ __kernel void ortho_grid_fused(__global double *out, int width, int height, GROU
     double px = (double)(i % width), py = (double)(i / width);
     double h = pixel_height(&gg, px, py);
     double2 ls = (double2)(NAN, NAN);
-    if (isfinite(h)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, h);
+    if (IS_NUM(h)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, h);
     out[2 * i] = ls.x;
     out[2 * i + 1] = ls.y;
 }
