@@ -11,9 +11,8 @@ import numpy as np
 import oracle
 import pyproj
 import pytest
-import rasterio
 from foreign_scenes import KINDS, make_scene
-from scipy.interpolate import RegularGridInterpolator
+from independent import lonlat_raster_sampler
 from scipy.optimize import brentq
 
 from orthorect.dem import Dem
@@ -119,14 +118,7 @@ def test_out_of_range_names_the_line():
 
 
 def _dem_reference(path):
-    """scipy bilinear interpolator on the DEM's cell centres (independent of orthorect.dem)."""
-    with rasterio.open(path) as ds:
-        z = ds.read(1).astype(float)
-        t = ds.transform
-    lon = t.c + t.a * (np.arange(z.shape[1]) + 0.5)
-    lat = t.f + t.e * (np.arange(z.shape[0]) + 0.5)
-    f = RegularGridInterpolator((lat[::-1], lon), z[::-1], method="linear", bounds_error=False)
-    return lambda lo, la: f(np.stack([la, lo], axis=-1))
+    return lonlat_raster_sampler(path)
 
 
 @pytest.mark.parametrize("sensor", ["zy3-fore", "zy3-aft", "zy3-nadir"])

@@ -11,6 +11,7 @@ import pyproj
 import pytest
 import rasterio
 from foreign_scenes import make_scene
+from independent import lonlat_raster_sampler
 from scipy.interpolate import RegularGridInterpolator
 
 from orthorect.dem import Dem
@@ -34,14 +35,7 @@ def _coord_image(path, lines, samples):
 
 
 def _dem_reader(path):
-    """Independent DEM sampler (scipy, bilinear between cell centres)."""
-    with rasterio.open(path) as ds:
-        z = ds.read(1).astype(float)
-        t = ds.transform
-    lon = t.c + t.a * (np.arange(z.shape[1]) + 0.5)
-    lat = t.f + t.e * (np.arange(z.shape[0]) + 0.5)
-    f = RegularGridInterpolator((lat[::-1], lon), z[::-1], bounds_error=False)
-    return lambda lo, la: f(np.stack([la, lo], axis=-1))
+    return lonlat_raster_sampler(path)
 
 
 @pytest.fixture(scope="module")

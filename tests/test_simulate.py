@@ -8,7 +8,7 @@ import erfa
 import numpy as np
 import pytest
 import rasterio
-from scipy.interpolate import RegularGridInterpolator
+from independent import lonlat_raster_sampler
 
 from orthorect.dem import Dem
 from orthorect.earth import EarthRotation, ecef_to_geodetic
@@ -83,13 +83,7 @@ def test_injected_errors_are_tens_of_metres(simulated, sensor):
 
 
 def _bilinear(path):
-    with rasterio.open(path) as ds:
-        z = ds.read(1).astype(float)
-        t = ds.transform
-    lon = t.c + t.a * (np.arange(z.shape[1]) + 0.5)
-    lat = t.f + t.e * (np.arange(z.shape[0]) + 0.5)
-    f = RegularGridInterpolator((lat[::-1], lon), z[::-1], method="linear")
-    return lambda lo, la: f(np.stack([la, lo], axis=-1))
+    return lonlat_raster_sampler(path, bounds_error=True)
 
 
 def test_image_is_the_texture_seen_through_the_truth(simulated):
