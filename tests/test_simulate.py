@@ -123,7 +123,8 @@ def test_gcps_are_truth_plus_noise(simulated):
     with open(out / "gcps.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 25
-    assert sum(r["kind"] == "control" for r in rows) == 5
+    assert list(rows[0]) == ["id", "line", "sample", "lon", "lat", "height", "role"]
+    assert sum(r["role"] == "control" for r in rows) == 5
     model = SensorModel(load(out / "truth.json"))
     line = np.array([float(r["line"]) for r in rows])
     sample = np.array([float(r["sample"]) for r in rows])

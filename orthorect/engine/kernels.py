@@ -11,7 +11,6 @@ from ..model.locate import affine_guess
 from ..model.tables import TableModel
 from .device import Engine, get_engine
 
-
 # Newton stops when its step is below this (px). Convergence is quadratic, so the point after
 # such a step is far closer: measured against a 1e-10 px solution, 4e-10 px (and 3x fewer
 # iterations than a 1e-8 px step criterion from the grid's first guess).

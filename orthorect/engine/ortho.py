@@ -73,6 +73,7 @@ class OrthoOptions:
     tile: int = 512
     dem_bicubic: bool = False
     error_samples: int = 64  # sampled pixels per tile for the grid error
+    gdal_cache_mb: int = 256  # GDAL block cache while writing (MB)
     quiet: bool = True
 
 
@@ -323,7 +324,9 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
     source = _Source(str(image))
     out = Path(out)
     final = out
-    with atomic_path(out) as tmp:
+    # GDAL's block cache defaults to 5 % of the RAM and holds written blocks until it is full:
+    # bound it so that memory follows the tile size, not the scene size
+    with atomic_path(out) as tmp, rasterio.Env(GDAL_CACHEMAX=opts.gdal_cache_mb):
         with rasterio.open(tmp, "w", **profile) as dst, \
                 cf.ThreadPoolExecutor(1) as reader, cf.ThreadPoolExecutor(1) as writer:
             pending = None

@@ -172,7 +172,7 @@ def make_gcps(model: SensorModel, dem: Dem, opts: SimulationOptions,
     for rank, i in enumerate(order):
         rows.append({
             "id": f"G{rank + 1:03d}",
-            "kind": "control" if rank < opts.n_control else "check",
+            "role": "control" if rank < opts.n_control else "check",
             "line": li[i] + rng.normal(0, opts.gcp_image_sigma),
             "sample": si[i] + rng.normal(0, opts.gcp_image_sigma),
             "lon": lon[i] + east[i],
@@ -185,10 +185,10 @@ def make_gcps(model: SensorModel, dem: Dem, opts: SimulationOptions,
 def write_gcps(path: Path, rows: list[dict]) -> None:
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["id", "kind", "line", "sample", "lon", "lat", "height"])
+        w.writerow(["id", "line", "sample", "lon", "lat", "height", "role"])
         for r in rows:
-            w.writerow([r["id"], r["kind"], f"{r['line']:.4f}", f"{r['sample']:.4f}",
-                        f"{r['lon']:.9f}", f"{r['lat']:.9f}", f"{r['height']:.4f}"])
+            w.writerow([r["id"], f"{r['line']:.4f}", f"{r['sample']:.4f}", f"{r['lon']:.9f}",
+                        f"{r['lat']:.9f}", f"{r['height']:.4f}", r["role"]])
 
 
 def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
