@@ -280,5 +280,40 @@ def compare(ortho_path: str, reference: str, report: str | None) -> None:
             tmp.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
 
 
+REFINE_METHODS = ["los-affine", "los-shift", "qde", "qde-ls", "qde-ridge", "qde-ym"]
+
+
+@main.command()
+@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.option("--gcps", "gcps_path", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="GCP CSV: id,line,sample,lon,lat,height[,role].")
+@click.option("--method", default="los-affine", show_default=True,
+              type=click.Choice(REFINE_METHODS))
+@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
+              help="Refined scene model (orthorect-scene/1).")
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Accuracy report (JSON; a Markdown twin is written beside it).")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="Residual vectors after refinement (PNG).")
+@click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="GCP heights are orthometric: convert them with this geoid grid.")
+@click.option("--robust", is_flag=True, help="Reject outliers (RANSAC) and name them.")
+def refine(model, gcps_path, method, out, report, plot, geoid, robust) -> None:
+    """Refine MODEL from ground control points (seed 000 LOS correction, seed 001 QDE)."""
+    from .refine.run import run_refine
+
+    rep = run_refine(model, gcps_path, method, out, report=report, plot=plot, geoid=geoid,
+                     robust=robust)
+    b, a = rep["before"]["check"], rep["after"]["check"]
+    if b.get("n"):
+        click.echo(f"{method}: check points ({b['n']}) planimetric RMSE "
+                   f"{b['planimetric_rmse_m']:.3f} m -> {a['planimetric_rmse_m']:.3f} m, image "
+                   f"{b['image_rmse_px']:.3f} px -> {a['image_rmse_px']:.3f} px")
+    c = rep["after"]["control"]
+    click.echo(f"{method}: control points ({c['n']}) image RMSE {c['image_rmse_px']:.3f} px"
+               + (f"; rejected {', '.join(r['id'] for r in rep['rejected'])}"
+                  if rep.get("rejected") else ""))
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -169,6 +169,8 @@ def make_gcps(model: SensorModel, dem: Dem, opts: SimulationOptions,
     east = rng.normal(0, sig_g, m) / (111320.0 * np.cos(np.radians(lat)))
     rows = []
     order = rng.permutation(m)
+    spread = spread_order(li[order], si[order], opts.n_control)
+    order = order[spread]
     for rank, i in enumerate(order):
         rows.append({
             "id": f"G{rank + 1:03d}",
@@ -180,6 +182,38 @@ def make_gcps(model: SensorModel, dem: Dem, opts: SimulationOptions,
             "height": h[i] + rng.normal(0, sig_g),
         })
     return rows
+
+
+def spread_order(line: np.ndarray, sample: np.ndarray, k: int) -> np.ndarray:
+    """An order of the points whose first ``k`` are well spread over the image: the largest
+    triangle first, then each next point the farthest from those chosen (seed 000 uses 3
+    control points spread over the scene)."""
+    n = line.size
+    if n == 0 or k <= 0:
+        return np.arange(n)
+    p = np.stack([sample, line], axis=1)
+    if n >= 3 and k >= 3:
+        best, trio = -1.0, (0, 1, 2)
+        for a in range(n):
+            b = np.arange(a + 1, n)
+            for bb in b:
+                c = np.arange(bb + 1, n)
+                if c.size == 0:
+                    continue
+                u, v = p[bb] - p[a], p[c] - p[a]
+                area = np.abs(u[0] * v[:, 1] - u[1] * v[:, 0])
+                kk = int(np.argmax(area))
+                if area[kk] > best:
+                    best, trio = float(area[kk]), (a, int(bb), int(c[kk]))
+        chosen = list(trio)
+    else:
+        chosen = [0]
+    while len(chosen) < min(k, n):
+        d = np.min(np.linalg.norm(p[:, None] - p[chosen][None], axis=2), axis=1)
+        d[chosen] = -1
+        chosen.append(int(np.argmax(d)))
+    rest = [i for i in range(n) if i not in chosen]
+    return np.array(chosen + rest)
 
 
 def write_gcps(path: Path, rows: list[dict]) -> None:

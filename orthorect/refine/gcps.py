@@ -1,0 +1,143 @@
+"""Ground control point files: ``id,line,sample,lon,lat,height[,role]``.
+
+Image coordinates are 0-based with integer values at pixel centres; lon/lat in degrees; heights
+metres above the WGS84 ellipsoid, or orthometric when a geoid grid is given. ``role`` is
+``control`` (the default) or ``check``. Every bad row is reported by its id, all at once.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..earth import geodetic_to_ecef
+from ..errors import OrthorectError
+
+COLUMNS = ("id", "line", "sample", "lon", "lat", "height")
+ROLES = ("control", "check")
+
+
+class GcpError(OrthorectError, ValueError):
+    pass
+
+
+@dataclass
+class GcpSet:
+    """Arrays of one GCP file (or a subset of it)."""
+
+    ids: np.ndarray  # str
+    line: np.ndarray
+    sample: np.ndarray
+    lon: np.ndarray
+    lat: np.ndarray
+    height: np.ndarray  # ellipsoidal
+    role: np.ndarray  # str: control | check
+    source: str = "<memory>"
+
+    def __len__(self) -> int:
+        return int(self.ids.size)
+
+    @property
+    def xyz(self) -> np.ndarray:
+        """ECEF coordinates (m), shape (n, 3)."""
+        return geodetic_to_ecef(self.lon, self.lat, self.height)
+
+    def subset(self, mask: np.ndarray) -> GcpSet:
+        return GcpSet(self.ids[mask], self.line[mask], self.sample[mask], self.lon[mask],
+                      self.lat[mask], self.height[mask], self.role[mask], self.source)
+
+    @property
+    def control(self) -> GcpSet:
+        return self.subset(self.role == "control")
+
+    @property
+    def check(self) -> GcpSet:
+        return self.subset(self.role == "check")
+
+    def need(self, n: int, method: str) -> None:
+        """Raise unless there are at least ``n`` control points for ``method``."""
+        k = int(np.sum(self.role == "control"))
+        if k < n:
+            raise GcpError(f"{self.source}: {method} needs at least {n} control points, the file "
+                           f"has {k}")
+
+
+def read_gcps(path: str | os.PathLike, lines: int | None = None, samples: int | None = None,
+              geoid=None) -> GcpSet:
+    """Read and validate a GCP CSV. ``lines``/``samples``: the image size, to reject points
+    outside it. ``geoid``: an :class:`orthorect.dem.Grid` of undulations (heights orthometric)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GcpError(f"{path}: cannot read: {exc}") from None
+    rows = list(csv.DictReader(line for line in text.splitlines() if line.strip()))
+    if not rows:
+        raise GcpError(f"{path}: no GCP rows (expected a header {','.join(COLUMNS)}[,role])")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in COLUMNS if c not in header]
+    if missing:
+        raise GcpError(f"{path}: missing column(s) {', '.join(missing)} (header: "
+                       f"{', '.join(header)})")
+    problems: list[str] = []
+    seen: dict[str, int] = {}
+    vals = {c: [] for c in COLUMNS[1:]}
+    ids, roles = [], []
+    for k, row in enumerate(rows, start=2):
+        row = {(a or "").strip(): (b or "").strip() for a, b in row.items()}
+        gid = row.get("id") or f"<row {k}>"
+        if gid in seen:
+            problems.append(f"{gid}: duplicate id (rows {seen[gid]} and {k})")
+        seen[gid] = k
+        for c in COLUMNS[1:]:
+            text_v = row.get(c, "")
+            try:
+                v = float(text_v)
+                if not np.isfinite(v):
+                    raise ValueError
+            except ValueError:
+                problems.append(f"{gid}: {c} is not a number: {text_v!r}")
+                v = np.nan
+            vals[c].append(v)
+        role = row.get("role", "") or "control"
+        if role not in ROLES:
+            problems.append(f"{gid}: role {role!r} (expected control or check)")
+        if lines is not None and np.isfinite(vals["line"][-1]) and np.isfinite(
+                vals["sample"][-1]):
+            ln, sm = vals["line"][-1], vals["sample"][-1]
+            if not (-0.5 <= ln <= lines - 0.5 and -0.5 <= sm <= samples - 0.5):
+                problems.append(f"{gid}: ({ln:g}, {sm:g}) is outside the {lines} x {samples} "
+                                "image")
+        ids.append(gid)
+        roles.append(role)
+    lat = np.asarray(vals["lat"])
+    bad_lat = np.flatnonzero(np.abs(lat) > 90)
+    problems += [f"{ids[i]}: lat {float(lat[i])!r} outside [-90, 90]" for i in bad_lat]
+    if problems:
+        raise GcpError(f"{path}: {len(problems)} bad GCP row(s):\n  " + "\n  ".join(problems))
+    h = np.asarray(vals["height"])
+    lon = np.asarray(vals["lon"])
+    if geoid is not None:
+        n = geoid.sample(lon, lat)
+        bad = np.flatnonzero(~np.isfinite(n))
+        if bad.size:
+            raise GcpError(f"{path}: geoid {geoid.source} has no value at "
+                           + ", ".join(ids[i] for i in bad))
+        h = h + n
+    return GcpSet(np.asarray(ids), np.asarray(vals["line"]), np.asarray(vals["sample"]), lon,
+                  lat, h, np.asarray(roles), str(path))
+
+
+def write_gcps(path: str | os.PathLike, g: GcpSet) -> None:
+    from ..rasterio_io import atomic_path
+
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([*COLUMNS, "role"])
+        for i in range(len(g)):
+            w.writerow([g.ids[i], f"{g.line[i]:.4f}", f"{g.sample[i]:.4f}", f"{g.lon[i]:.10f}",
+                        f"{g.lat[i]:.10f}", f"{g.height[i]:.4f}", g.role[i]])
