@@ -151,3 +151,44 @@ def test_refine_cli_writes_model_report_plot(zy3, tmp_path):
     assert (tmp_path / "rep.md").read_text().count("| planimetric (m) |") == 3
     assert png.stat().st_size > 10000
     assert load(out).correction is not None
+
+
+def test_forward_intersection_of_exact_rays(tmp_path):
+    from orthorect.model.locate import ground_at_height, image_from_ground
+    from orthorect.refine.intersect import forward_intersection
+    from orthorect.simulate import SimulationOptions, simulate
+
+    models = []
+    for j, sensor in enumerate(("zy3-fore", "zy3-aft")):
+        simulate(tmp_path / sensor, SimulationOptions(sensor=sensor, seed=4, lines=400,
+                                                      samples=400, n_gcps=0, lon=100.0,
+                                                      lat=30.0, render=False, error_seed=j))
+        models.append(SensorModel(load(tmp_path / sensor / "truth.json")))
+    a, b = models
+    p = ground_at_height(a, np.array([150.0, 250.0]), np.array([120.0, 300.0]),
+                         np.array([250.0, 1800.0]))
+    lb, sb = image_from_ground(b, p)
+    assert np.all(np.isfinite(lb))
+    la, sa = image_from_ground(a, p)
+    q, miss = forward_intersection([a, b], [la, lb], [sa, sb])
+    assert np.max(np.linalg.norm(q - p, axis=1)) < 1e-3 and np.max(miss) < 1e-3
+
+
+def test_experiment_tables_match_the_code(tmp_path):
+    """docs/experiments/zy3-los.* are what `orthorect experiment zy3-los` writes now."""
+    from pathlib import Path
+
+    from orthorect.refine.experiments import zy3_los
+
+    committed = Path(__file__).parents[1] / "docs" / "experiments" / "zy3-los.json"
+    ref = json.loads(committed.read_text())
+    now = zy3_los(tmp_path, size=ref["size"], seed=ref["seed"])
+    for name, row in ref["scenes"].items():
+        for label in ("direct", "corrected"):
+            for kind in ("mono", "stereo"):
+                for k, v in row[label][kind].items():
+                    assert now["scenes"][name][label][kind][k] == pytest.approx(v, rel=1e-6)
+        # direct: tens of metres; corrected: at the noise floor
+        assert now["scenes"][name]["direct"]["mono"]["plan"] > 10
+        assert now["scenes"][name]["corrected"]["mono"]["plan"] < 2.5
+    assert (tmp_path / "zy3-los.md").read_text() == committed.with_suffix(".md").read_text()

@@ -46,6 +46,8 @@ class SimulationOptions:
     lat: float | None = None
     dem_cell: float | None = None  # m; default 4 GSD, clipped to 8..30 m
     render: bool = True  # False: a procedural raw image (geometry-only scenes for benchmarks)
+    error_seed: int | None = None  # seed of the injected errors (default: seed); a stereo set
+    # shares seed (epoch, orbit, terrain) and draws each view's errors from its own error_seed
 
 
 def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneModel, dict]:
@@ -233,7 +235,8 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     rng = np.random.default_rng(opts.seed)
     nominal = make_scene(sensor, rng, opts.lines, opts.samples, opts.lon, opts.lat)
     nominal.source = str(out / "scene.json")
-    truth, injected = inject_errors(nominal, rng)
+    err_rng = rng if opts.error_seed is None else np.random.default_rng(opts.error_seed)
+    truth, injected = inject_errors(nominal, err_rng)
     truth.source = str(out / "truth.json")
     model = SensorModel(truth)
 

@@ -66,9 +66,14 @@ class Orbit:
         u_t = np.pi - np.arcsin(np.clip(rj[2] / np.sin(inc), -1, 1))
         alpha = np.arctan2(rj[1], rj[0])
         raan = alpha - np.arctan2(np.cos(inc) * np.sin(u_t), np.cos(u_t))
-        # put the satellite behind (fore view) or ahead (aft view) of the target
+        # put the satellite behind (fore view) or ahead (aft view) of the target: a ray at
+        # off-nadir angle v from radius a meets the sphere of radius r at the central angle
+        # asin(a/r sin v) - v (the flat-Earth h tan v is 2 km short at 22 deg from 505 km)
         view = np.radians(sensor.along_view_deg)
-        self.u0 = u_t - sensor.altitude * np.tan(view) / R_EQ
+        r_t = float(np.linalg.norm(target))
+        a_sat = R_EQ + sensor.altitude
+        gamma = np.arcsin(np.clip(a_sat / r_t * np.sin(abs(view)), -1, 1)) - abs(view)
+        self.u0 = u_t - np.sign(view) * gamma
         self.p = np.array([np.cos(raan), np.sin(raan), 0.0])
         self.q = np.array([-np.cos(inc) * np.sin(raan), np.cos(inc) * np.cos(raan), np.sin(inc)])
         self.tc = tc
