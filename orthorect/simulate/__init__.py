@@ -46,6 +46,7 @@ class SimulationOptions:
     lat: float | None = None
     dem_cell: float | None = None  # m; default 4 GSD, clipped to 8..30 m
     render: bool = True  # False: a procedural raw image (geometry-only scenes for benchmarks)
+    jitter: float = 1.0  # scale of the attitude wobble (2-8 urad at 0.05-0.4 Hz); 0: smooth
     error_seed: int | None = None  # seed of the injected errors (default: seed); a stereo set
     # shares seed (epoch, orbit, terrain) and draws each view's errors from its own error_seed
 
@@ -233,7 +234,8 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     sensor = sensors.get(opts.sensor)
     rng = np.random.default_rng(opts.seed)
-    nominal = make_scene(sensor, rng, opts.lines, opts.samples, opts.lon, opts.lat)
+    nominal = make_scene(sensor, rng, opts.lines, opts.samples, opts.lon, opts.lat,
+                         jitter=opts.jitter)
     nominal.source = str(out / "scene.json")
     err_rng = rng if opts.error_seed is None else np.random.default_rng(opts.error_seed)
     truth, injected = inject_errors(nominal, err_rng)

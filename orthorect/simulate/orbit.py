@@ -100,7 +100,8 @@ class Orbit:
 
 
 def make_scene(sensor: Sensor, rng: np.random.Generator, lines: int, samples: int,
-               lon: float | None = None, lat: float | None = None) -> SceneModel:
+               lon: float | None = None, lat: float | None = None,
+               jitter: float = 1.0) -> SceneModel:
     """The nominal scene model of a simulated acquisition."""
     lon = float(rng.uniform(-5.0, 120.0)) if lon is None else lon
     lat = float(rng.uniform(20.0, 50.0)) if lat is None else lat
@@ -129,7 +130,7 @@ def make_scene(sensor: Sensor, rng: np.random.Generator, lines: int, samples: in
 
     # attitude: nadir frame plus a slow wobble of a few µrad (so interpolation matters)
     att_t = np.arange(np.floor(t_lo / att_dt), np.ceil(t_hi / att_dt) + 1) * att_dt
-    amp = rng.uniform(2e-6, 8e-6, 3)
+    amp = rng.uniform(2e-6, 8e-6, 3) * jitter  # jitter = 0: a smooth attitude
     freq = rng.uniform(0.05, 0.4, 3)
     phase = rng.uniform(0, 2 * np.pi, 3)
     wob = amp * np.sin(2 * np.pi * freq * att_t[:, None] + phase)

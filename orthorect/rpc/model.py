@@ -1,0 +1,129 @@
+"""The RPC00B model: ground → image by the rational polynomials, image → ground by iteration.
+
+Image coordinates are ours (0-based, integers at pixel centres): RPC00B's own ``LINE``/``SAMP``
+are pixel-centre coordinates with 0 at the first pixel's centre (GDAL adds 0.5 to reach its
+corner-based raster space), so the readers of the GDAL family pass them through unchanged and
+each other reader converts its own origin. Heights are metres above the WGS84 ellipsoid.
+
+Term order (RPC00B, ``L`` longitude, ``P`` latitude, ``H`` height, all normalised):
+``1 L P H LP LH PH L² P² H² PLH L³ LP² LH² L²P P³ PH² L²H P²H H³``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import OrthorectError
+
+
+class RpcError(OrthorectError, ValueError):
+    pass
+
+
+def rpc_terms(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The 20 RPC00B monomials of normalised (lon x, lat y, height z), shape (..., 20)."""
+    one = np.ones_like(x)
+    return np.stack([
+        one, x, y, z, x * y, x * z, y * z, x * x, y * y, z * z,
+        x * y * z, x * x * x, x * y * y, x * z * z, x * x * y, y * y * y, y * z * z,
+        x * x * z, y * y * z, z * z * z,
+    ], axis=-1)
+
+
+@dataclass
+class Rpc:
+    """An RPC00B model (coefficients as in the files; image coordinates ours)."""
+
+    line_num: np.ndarray
+    line_den: np.ndarray
+    samp_num: np.ndarray
+    samp_den: np.ndarray
+    line_off: float
+    samp_off: float
+    lat_off: float
+    lon_off: float
+    h_off: float
+    line_scale: float
+    samp_scale: float
+    lat_scale: float
+    lon_scale: float
+    h_scale: float
+    source: str = "<memory>"
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("line_num", "line_den", "samp_num", "samp_den"):
+            a = np.asarray(getattr(self, name), dtype=np.float64).ravel()
+            if a.size != 20 or not np.all(np.isfinite(a)):
+                raise RpcError(f"{self.source}: {name} must hold 20 finite coefficients, got "
+                               f"{a.size}")
+            setattr(self, name, a)
+        for name in ("line_scale", "samp_scale", "lat_scale", "lon_scale", "h_scale"):
+            v = float(getattr(self, name))
+            if not np.isfinite(v) or v == 0:
+                raise RpcError(f"{self.source}: {name} must be a non-zero number, got {v!r}")
+
+    # -- ground -> image -------------------------------------------------------------------
+
+    def normalise(self, lon, lat, h):
+        return ((np.asarray(lon, float) - self.lon_off) / self.lon_scale,
+                (np.asarray(lat, float) - self.lat_off) / self.lat_scale,
+                (np.asarray(h, float) - self.h_off) / self.h_scale)
+
+    def project(self, lon, lat, h) -> tuple[np.ndarray, np.ndarray]:
+        """Image (line, sample) of geodetic lon, lat (degrees), ellipsoidal height (m)."""
+        t = rpc_terms(*self.normalise(lon, lat, h))
+        line = (t @ self.line_num) / (t @ self.line_den)
+        samp = (t @ self.samp_num) / (t @ self.samp_den)
+        return line * self.line_scale + self.line_off, samp * self.samp_scale + self.samp_off
+
+    # -- image -> ground -------------------------------------------------------------------
+
+    def localize(self, line, sample, h, tol_px: float = 1e-8, max_iter: int = 20
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """lon, lat (degrees) of image points at height ``h``: Newton on :meth:`project`.
+
+        ``tol_px`` and ``max_iter`` play the roles of GDAL's ``RPC_PIXEL_ERROR_THRESHOLD`` and
+        ``RPC_MAX_ITERATIONS``. Points that do not converge get NaN.
+        """
+        line, sample, h = np.broadcast_arrays(np.asarray(line, float),
+                                              np.asarray(sample, float),
+                                              np.asarray(h, float))
+        lon = np.full(line.shape, self.lon_off, dtype=float)
+        lat = np.full(line.shape, self.lat_off, dtype=float)
+        done = np.zeros(line.shape, dtype=bool)
+        el, es = self.lon_scale * 1e-6, self.lat_scale * 1e-6
+        for _ in range(max_iter):
+            l0, s0 = self.project(lon, lat, h)
+            rl, rs = line - l0, sample - s0
+            done = (np.abs(rl) < tol_px) & (np.abs(rs) < tol_px)
+            if np.all(done):
+                break
+            l1, s1 = self.project(lon + el, lat, h)
+            l2, s2 = self.project(lon, lat + es, h)
+            a, b = (l1 - l0) / el, (l2 - l0) / es
+            c, d = (s1 - s0) / el, (s2 - s0) / es
+            det = a * d - b * c
+            with np.errstate(divide="ignore", invalid="ignore"):
+                dlon = (d * rl - b * rs) / det
+                dlat = (a * rs - c * rl) / det
+            lon = np.where(done, lon, lon + dlon)
+            lat = np.where(done, lat, lat + dlat)
+        l0, s0 = self.project(lon, lat, h)
+        bad = ~((np.abs(line - l0) < max(tol_px, 1e-6)) & (np.abs(sample - s0) < max(tol_px,
+                                                                                    1e-6)))
+        return np.where(bad, np.nan, lon), np.where(bad, np.nan, lat)
+
+    def as_dict(self) -> dict:
+        """GDAL's RPC metadata keys (as rasterio's ``RPC`` takes them), our origin = RPC's."""
+        return {
+            "LINE_OFF": self.line_off, "SAMP_OFF": self.samp_off, "LAT_OFF": self.lat_off,
+            "LONG_OFF": self.lon_off, "HEIGHT_OFF": self.h_off,
+            "LINE_SCALE": self.line_scale, "SAMP_SCALE": self.samp_scale,
+            "LAT_SCALE": self.lat_scale, "LONG_SCALE": self.lon_scale,
+            "HEIGHT_SCALE": self.h_scale,
+            "LINE_NUM_COEFF": self.line_num.tolist(), "LINE_DEN_COEFF": self.line_den.tolist(),
+            "SAMP_NUM_COEFF": self.samp_num.tolist(), "SAMP_DEN_COEFF": self.samp_den.tolist(),
+        }
