@@ -104,11 +104,20 @@ def inverse_points(dev: DeviceTables, xyz: np.ndarray, tol: float = 1e-8) -> np.
 class TileKernels:
     """The per-tile geometry kernels (ground.cl, grid3d.cl) with the DEM resident on the device."""
 
-    def __init__(self, tables: DeviceTables, dem_values: np.ndarray, bicubic: bool = False):
+    def __init__(self, tables: DeviceTables | None, dem_values: np.ndarray,
+                 bicubic: bool = False, engine: Engine | None = None, rpc=None):
+        """``tables``: the rigorous model on the device; or ``rpc`` (an RPC00B model) instead."""
         import pyopencl as cl
 
         self.t = tables
-        self.eng = tables.engine
+        self.eng = tables.engine if tables is not None else (engine or get_engine())
+        self.rpc = None
+        if rpc is not None:
+            coef = np.concatenate([rpc.line_num, rpc.line_den, rpc.samp_num, rpc.samp_den])
+            norm = np.array([rpc.line_off, rpc.samp_off, rpc.lat_off, rpc.lon_off, rpc.h_off,
+                             rpc.line_scale, rpc.samp_scale, rpc.lat_scale, rpc.lon_scale,
+                             rpc.h_scale])
+            self.rpc = (self._buf(coef), self._buf(norm))
         z = np.ascontiguousarray(dem_values, dtype=np.float32)
         self.dem_shape = z.shape
         self.dem_buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_ONLY
@@ -127,6 +136,22 @@ class TileKernels:
                 self._buf(cg.geoid), np.int32(cg.cols), np.int32(cg.rows),
                 np.float64(cg.step), self.dem_buf, np.int32(self.dem_shape[0]),
                 np.int32(self.dem_shape[1]), np.int32(1 if self.bicubic else 0)]
+
+    def rpc_coords(self, cg, height: int, width: int, idx: np.ndarray | None = None,
+                   keep: bool = False):
+        """RPC image coordinates of every tile pixel (or of ``idx``): rpc.cl."""
+        import pyopencl as cl
+
+        n = height * width if idx is None else idx.size
+        out = np.empty((n, 2))
+        buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_WRITE, out.nbytes)
+        ib = self._buf(np.zeros(1) if idx is None else idx, dtype=np.int32)
+        launch(self.eng, "ortho_rpc", n, buf, np.int32(width), np.int32(height), ib,
+               np.int32(0 if idx is None else n), *self.ground_args(cg), *self.rpc)
+        if keep:
+            return buf
+        cl.enqueue_copy(self.eng.queue, out, buf)
+        return out if idx is not None else out.reshape(height, width, 2)
 
     def heights(self, cg, height: int, width: int) -> tuple[object, np.ndarray]:
         """Ellipsoidal height of every tile pixel: (device buffer, host (height, width))."""

@@ -114,17 +114,58 @@ def _dem_bounds(dem: Dem) -> tuple[float, float, float, float]:
     return min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1)
 
 
-def plan_output(model: SensorModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
-    """Output grid: CRS (utm by default), resolution (the GSD rounded), bounds (footprint)."""
-    lon, lat = _footprint(model, dem)
+def _rpc_footprint(rpc, lines: int, samples: int, dem: Dem, n: int = 24
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Image border on the DEM through an RPC (height iterated from the DEM, 8 times)."""
+    lm, sm_ = lines - 1.0, samples - 1.0
+    t = np.linspace(0, 1, n)
+    ll = np.concatenate([t * lm, np.full(n, lm), (1 - t) * lm, np.zeros(n)])
+    ss = np.concatenate([np.zeros(n), t * sm_, np.full(n, sm_), (1 - t) * sm_])
+    h = np.full(ll.size, float(np.nanmedian(dem.grid.data)))
+    for _ in range(8):
+        lon, lat = rpc.localize(ll, ss, h)
+        hn = dem.sample(lon, lat)
+        h = np.where(np.isfinite(hn), hn, h)
+    if not np.all(np.isfinite(dem.sample(lon, lat))):
+        w, s_, e, nn = _dem_bounds(dem)
+        raise OrthoError(f"{dem.source}: the DEM does not cover the image footprint (DEM spans "
+                         f"lon {w:.5f}..{e:.5f}, lat {s_:.5f}..{nn:.5f})")
+    return lon, lat
+
+
+def _rpc_gsd(rpc, lines: int, samples: int, h: float) -> tuple[float, float]:
+    lc, sc = (lines - 1) / 2.0, (samples - 1) / 2.0
+    lon, lat = rpc.localize(np.array([lc, lc + 1, lc]), np.array([sc, sc, sc + 1]), h)
+    p = geodetic_to_ecef(lon, lat, np.full(3, h))
+    return float(np.linalg.norm(p[2] - p[0])), float(np.linalg.norm(p[1] - p[0]))
+
+
+def plan_output(model, dem: Dem, opts: OrthoOptions, size: tuple[int, int] | None = None
+                ) -> OutputGrid:
+    """Output grid: CRS (utm by default), resolution (the GSD rounded), bounds (footprint).
+
+    ``model``: a SensorModel, or an Rpc with the image ``size`` (lines, samples).
+    """
+    from ..rpc import Rpc
+
+    is_rpc = isinstance(model, Rpc)
+    if is_rpc:
+        lon, lat = _rpc_footprint(model, size[0], size[1], dem)
+    else:
+        lon, lat = _footprint(model, dem)
     crs = parse_crs(opts.crs, float(np.mean(lon)), float(np.mean(lat)))
     if opts.res is not None:
         if not opts.res > 0:
             raise OrthoError(f"--res must be > 0, got {opts.res}")
         res = float(opts.res)
     else:
-        d = describe(model, height=float(np.nanmedian(dem.grid.data)))
-        res = default_resolution(d["gsd_across_m"], d["gsd_along_m"])
+        h_ref = float(np.nanmedian(dem.grid.data))
+        if is_rpc:
+            gx, gy = _rpc_gsd(model, size[0], size[1], h_ref)
+        else:
+            d = describe(model, height=h_ref)
+            gx, gy = d["gsd_across_m"], d["gsd_along_m"]
+        res = default_resolution(gx, gy)
         if crs.is_geographic:
             res = res / 111320.0
     if opts.bounds is not None:
@@ -153,10 +194,15 @@ class _Source:
 
 def _grid_nodes(kern: TileKernels, geo: Geodesy, row0: int, col0: int, height: int,
                 width: int, step: float, heights: np.ndarray) -> np.ndarray:
+    """Exact inverse at the grid nodes: (K, gy, gx, 2) (line, sample)."""
     gx = max(2, int(math.ceil((width - 1) / step)) + 1)
     gy = max(2, int(math.ceil((height - 1) / step)) + 1)
     jj, ii = np.meshgrid(np.arange(gx) * step, np.arange(gy) * step)
     lon, lat = geo.lonlat(row0 + ii, col0 + jj)
+    if kern.rpc is not None:
+        lo, la, hh = np.broadcast_arrays(lon[None], lat[None], heights[:, None, None])
+        line, samp = kern.rpc_model.project(lo, la, hh)
+        return np.stack([line, samp], axis=-1)
     xyz = geodetic_to_ecef(lon[None], lat[None], heights[:, None, None])
     return inverse_points(kern.t, xyz)
 
@@ -226,7 +272,6 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
     h0, h1 = hr
     step = float(min(64, max(height, width) - 1 or 1))
     levels = 2 if h1 - h0 < 50 else 3
-    sm = kern.t
 
     def nodes_for() -> np.ndarray:
         hs = np.linspace(h0, h1, levels)
@@ -236,7 +281,8 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
     if opts.mode == "grid":
         n = min(opts.error_samples, height * width)
         idx = rng.choice(height * width, size=n, replace=False).astype(np.int32)
-        exact = kern.exact(cg, height, width, idx=idx)
+        exact = (kern.rpc_coords(cg, height, width, idx=idx) if kern.rpc is not None
+                 else kern.exact(cg, height, width, idx=idx))
         ok = np.all(np.isfinite(exact), axis=1)
         for _ in range(8):
             got = kern.grid_at(cg, width, idx, nodes, step, h0, (h1 - h0) / (levels - 1))
@@ -252,9 +298,11 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
             else:
                 step = max(4.0, step / 2)
             nodes = nodes_for()
-    win = _window(nodes, sm.lines, sm.samples, margin + 8)
+    win = _window(nodes, kern.lines, kern.samples, margin + 8)
     if win is None:
         return TileGeometry(None, None, rep)
+    if opts.mode == "exact" and kern.rpc is not None:
+        return TileGeometry(kern.rpc_coords(cg, height, width, keep=True), win, rep)
     coords = kern.grid_buffer(cg, height, width, nodes, step, h0, (h1 - h0) / (levels - 1))
     if opts.mode == "exact":
         coords = kern.exact_buffer(cg, height, width, coords)
@@ -290,22 +338,32 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
         raise OrthoError(f"--mode must be grid or exact, got {opts.mode!r}")
     if opts.resampling not in METHODS:
         raise OrthoError(f"--resampling {opts.resampling!r}: expected one of {list(METHODS)}")
-    sm = model if isinstance(model, SensorModel) else SensorModel(load(model))
+    from ..rpc import Rpc
+
     d = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
     with rasterio.open(image) as src:
-        if (src.height, src.width) != (sm.lines, sm.samples):
-            raise OrthoError(f"{image}: image is {src.height} lines x {src.width} samples but "
-                             f"the model {sm.scene.source} says {sm.lines} x {sm.samples}")
         bands, dtype, src_nodata = src.count, src.dtypes[0], src.nodata
-    grid = plan_output(sm, d, opts)
+        size = (src.height, src.width)
+    eng = get_engine(opts.device)
+    if isinstance(model, Rpc):
+        rpc, sm = model, None
+        grid = plan_output(rpc, d, opts, size=size)
+        kern = TileKernels(None, d.grid.data, bicubic=opts.dem_bicubic, engine=eng, rpc=rpc)
+        kern.rpc_model = rpc
+        model_name = rpc.source
+    else:
+        sm = model if isinstance(model, SensorModel) else SensorModel(load(model))
+        if size != (sm.lines, sm.samples):
+            raise OrthoError(f"{image}: image is {size[0]} lines x {size[1]} samples but "
+                             f"the model {sm.scene.source} says {sm.lines} x {sm.samples}")
+        grid = plan_output(sm, d, opts)
+        tm = TableModel(sm, Tables(line_table(sm, margin=256), detector_table(sm)))
+        kern = TileKernels(DeviceTables.upload(tm, eng), d.grid.data, bicubic=opts.dem_bicubic)
+        model_name = str(sm.scene.source)
+    kern.lines, kern.samples = size
     nodata = opts.nodata
     if nodata is None:
         nodata = float("nan") if np.issubdtype(np.dtype(dtype), np.floating) else 0.0
-
-    tm = TableModel(sm, Tables(line_table(sm, margin=256), detector_table(sm)))
-    eng = get_engine(opts.device)
-    dev = DeviceTables.upload(tm, eng)
-    kern = TileKernels(dev, d.grid.data, bicubic=opts.dem_bicubic)
     geo = Geodesy(grid, d)
     method = opts.resampling
     code = METHODS[method]
@@ -339,7 +397,7 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
                     vals = np.full((bands, hh * ww), nodata, dtype=np.float32)
                 else:
                     vals = kern.resample_buffer(tg.coords, hh * ww, data, tg.window[0],
-                                                tg.window[2], sm.lines, sm.samples, code,
+                                                tg.window[2], size[0], size[1], code,
                                                 src_nodata, nodata)
                 block = to_dtype(vals, dtype, nodata).reshape(bands, hh, ww)
                 writes.append(writer.submit(dst.write, block, window=Window(c0, r0, ww, hh)))
@@ -369,7 +427,7 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
                 "tolerance_px": opts.tolerance if opts.mode == "grid" else None,
                 "grid_error_max_px": max(errs) if errs else None,
                 "grid_error_rms_px": float(np.sqrt(np.mean(np.square(rms)))) if rms else None,
-                "model": str(sm.scene.source), "dem": d.source, "device": eng.name,
+                "model": model_name, "dem": d.source, "device": eng.name,
             }
             dst.update_tags(ORTHORECT=json.dumps(summary),
                             ORTHORECT_GRID_ERROR_MAX_PX=str(summary["grid_error_max_px"]))

@@ -64,10 +64,11 @@ class OutputGrid:
         w, s, e, n = bounds
         if not (e > w and n > s):
             raise PlanError(f"empty output bounds {bounds}")
-        w = math.floor(w / res) * res
-        n = math.ceil(n / res) * res
-        width = int(math.ceil((e - w) / res))
-        height = int(math.ceil((n - s) / res))
+        eps = 1e-6  # of a pixel: bounds already on the grid stay there
+        w = math.floor(w / res + eps) * res
+        n = math.ceil(n / res - eps) * res
+        width = int(math.ceil((e - w) / res - eps))
+        height = int(math.ceil((n - s) / res - eps))
         return cls(crs, w, n, res, width, height)
 
     def pixel_xy(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
