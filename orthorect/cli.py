@@ -126,8 +126,15 @@ def info(model: str, height: float, as_json: bool) -> None:
               help="Locate every point at this ellipsoidal height (m).")
 @click.option("--corners", is_flag=True,
               help="Locate the four corner pixel centres and the centre (no --in needed).")
+@click.option("--rpc", "use_rpc", is_flag=True,
+              help="MODEL is an RPC (.RPB, _RPC.TXT, DIMAP/DG XML, .geom, or an image with one).")
+@click.option("--rpc-max-iterations", default=50, show_default=True, type=int,
+              help="RPC on a DEM: height iterations (GDAL's RPC_MAX_ITERATIONS).")
+@click.option("--rpc-threshold", default=1e-8, show_default=True, type=float,
+              help="RPC image -> ground: convergence in px (GDAL's RPC_PIXEL_ERROR_THRESHOLD).")
 def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
-           geoid: str | None, height: float | None, corners: bool) -> None:
+           geoid: str | None, height: float | None, corners: bool, use_rpc: bool,
+           rpc_max_iterations: int, rpc_threshold: float) -> None:
     """Point location with the rigorous model.
 
     \b
@@ -143,7 +150,13 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
         raise click.UsageError("give either --dem or --height, not both")
     if geoid and not dem:
         raise click.UsageError("--geoid needs --dem")
-    m = _load_model(model)
+    if use_rpc:
+        from .locate_csv import RpcLocator
+        from .rpc.read import read_rpc
+
+        m = RpcLocator(read_rpc(model), model, rpc_threshold, rpc_max_iterations)
+    else:
+        m = _load_model(model)
     if corners:
         if to != "ground":
             raise click.UsageError("--corners goes with --to ground")
@@ -187,8 +200,11 @@ def _parse_co(values: tuple[str, ...]) -> dict:
 
 @main.command()
 @click.argument("image", type=click.Path(exists=True, dir_okay=False))
-@click.option("--model", "model", required=True, type=click.Path(exists=True, dir_okay=False),
+@click.option("--model", "model", default=None, type=click.Path(exists=True, dir_okay=False),
               help="Scene model (orthorect-scene/1 JSON).")
+@click.option("--rpc", "rpc", is_flag=False, flag_value="@image", default=None,
+              help="Use an RPC: from this file (.RPB, _RPC.TXT, DIMAP/DG XML, .geom, GeoTIFF), "
+                   "or from IMAGE itself when no file is named.")
 @click.option("--dem", required=True, type=click.Path(exists=True, dir_okay=False),
               help="DEM (ellipsoidal heights unless --geoid).")
 @click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
@@ -221,7 +237,7 @@ def _parse_co(values: tuple[str, ...]) -> dict:
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Write the run report (JSON) here.")
 @click.option("--quiet", is_flag=True, help="No progress bar, no summary.")
-def ortho(image, model, dem, geoid, out, crs, res, bounds, resampling, mode, tolerance,
+def ortho(image, model, rpc, dem, geoid, out, crs, res, bounds, resampling, mode, tolerance,
           nodata, co, cog, tile, dem_resampling, device, report, quiet) -> None:
     """Orthorectify IMAGE with its rigorous MODEL onto DEM into a map-projected GeoTIFF.
 
@@ -231,7 +247,13 @@ def ortho(image, model, dem, geoid, out, crs, res, bounds, resampling, mode, tol
         --out ortho.tif --crs EPSG:32631 --res 2 --resampling bicubic --co COMPRESS=DEFLATE
     """
     from .engine.ortho import OrthoOptions, orthorectify
-    from .engine.plan import OutputGrid  # noqa: F401  (import errors early)
+
+    if (model is None) == (rpc is None):
+        raise click.UsageError("give exactly one of --model MODEL and --rpc [RPCFILE]")
+    if rpc is not None:
+        from .rpc.read import read_rpc
+
+        model = read_rpc(image if rpc == "@image" else rpc)
 
     opts = OrthoOptions(crs=crs, res=res, bounds=tuple(bounds) if bounds else None,
                         resampling=resampling, mode=mode, tolerance=tolerance, nodata=nodata,
@@ -338,6 +360,59 @@ def experiment(name: str, out: str, size: int | None, seed: int) -> None:
         md = experiments.spot5_markdown(r)
     click.echo(md)
     click.echo(f"tables written to {out}/{name}.json and {out}/{name}.md")
+
+
+@main.command("rpc-fit")
+@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
+              help="RPC file: .RPB, _RPC.TXT, or .tif (a copy of --image with RPC tags).")
+@click.option("--heights", nargs=2, type=float, default=None, metavar="MIN MAX",
+              help="Height range (m, ellipsoidal; default: the --dem range, else -100 3000).")
+@click.option("--dem", type=click.Path(exists=True, dir_okay=False), default=None)
+@click.option("--image", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="The raw image, for a GeoTIFF output.")
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Residuals at the fit grid and an independent check grid (JSON).")
+def rpc_fit(model, out, heights, dem, image, report) -> None:
+    """Fit a terrain-independent RPC00B to the rigorous MODEL."""
+    from .rpc.fit import fit_rpc
+
+    if heights is None:
+        if dem:
+            from .dem import Dem
+
+            d = Dem.open(dem)
+            heights = (d.min_height - 50.0, d.max_height + 50.0)
+        else:
+            heights = (-100.0, 3000.0)
+    rpc, rep = fit_rpc(_load_model(model), *heights)
+    low = str(out).lower()
+    if low.endswith(".rpb"):
+        from .rpc.read import write_rpb
+
+        write_rpb(rpc, out)
+    elif low.endswith("_rpc.txt"):
+        from .rpc.read import write_rpc_txt
+
+        write_rpc_txt(rpc, out)
+    elif low.endswith((".tif", ".tiff")):
+        if not image:
+            raise click.UsageError("a GeoTIFF output needs --image (the raw image to tag)")
+        from .rasterio_io import atomic_path
+        from .rpc.gdal import attach_rpc
+
+        with atomic_path(out) as tmp:
+            attach_rpc(image, tmp, rpc)
+    else:
+        raise click.UsageError(f"--out {out!r}: use a .RPB, _RPC.TXT or .tif name")
+    if report:
+        from .rasterio_io import atomic_path
+
+        with atomic_path(report) as tmp:
+            tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    click.echo(f"RPC fitted over {heights[0]:g}..{heights[1]:g} m: fit grid max "
+               f"{rep['fit']['max_px']:.2e} px, check grid max {rep['check']['max_px']:.2e} px "
+               f"-> {out}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -120,21 +120,60 @@ def to_image(model: SensorModel, lon: np.ndarray, lat: np.ndarray, h: np.ndarray
     return line, sample, ok
 
 
-def locate_table(model: SensorModel, table: Table, to: str, height: float | None = None,
+class RpcLocator:
+    """An RPC behind the same interface as the rigorous model for ``locate`` (image size from
+    the image the RPC came from, when there is one; else twice the RPC's offsets)."""
+
+    def __init__(self, rpc, source: str, tol_px: float = 1e-8, max_iter: int = 50):
+        self.rpc, self.tol, self.max_iter = rpc, tol_px, max_iter
+        self.lines = int(round(2 * rpc.line_off + 1))
+        self.samples = int(round(2 * rpc.samp_off + 1))
+        try:
+            import rasterio
+
+            with rasterio.open(source) as ds:
+                self.lines, self.samples = ds.height, ds.width
+        except Exception:  # noqa: BLE001 - not an image: keep the RPC's own extent
+            pass
+
+    def to_ground(self, line, sample, height, dem):
+        from .rpc.model import localize_dem
+
+        ok = inside_image(self, line, sample)
+        if dem is not None:
+            lon, lat, h = localize_dem(self.rpc, line, sample, dem, max_iter=self.max_iter)
+        else:
+            lon, lat = self.rpc.localize(line, sample, height, tol_px=self.tol,
+                                         max_iter=max(self.max_iter, 20))
+            h = np.asarray(height, float)
+        ok &= np.isfinite(lon)
+        return lon, lat, h, ok
+
+    def to_image(self, lon, lat, h):
+        line, sample = self.rpc.project(lon, lat, h)
+        return line, sample, inside_image(self, line, sample) & np.isfinite(line)
+
+
+def locate_table(model, table: Table, to: str, height: float | None = None,
                  dem: Dem | None = None) -> int:
-    """Fill the output columns of ``table`` in place; returns the number of points left empty."""
+    """Fill the output columns of ``table`` in place; returns the number of points left empty.
+
+    ``model``: a SensorModel, or an :class:`RpcLocator`.
+    """
+    rpc = isinstance(model, RpcLocator)
     if to == "ground":
         line, sample = table.column("line"), table.column("sample")
         h = None
         if dem is None:
             h = np.full(line.shape, height) if height is not None else table.column("height")
-        lon, lat, hh, ok = to_ground(model, line, sample, h, dem)
+        lon, lat, hh, ok = (model.to_ground(line, sample, h, dem) if rpc
+                            else to_ground(model, line, sample, h, dem))
         table.set("lon", _fmt(lon, ok, 11))
         table.set("lat", _fmt(lat, ok, 11))
         table.set("height", _fmt(hh, ok, 4))
     else:
         lon, lat, h = table.column("lon"), table.column("lat"), table.column("height")
-        line, sample, ok = to_image(model, lon, lat, h)
+        line, sample, ok = model.to_image(lon, lat, h) if rpc else to_image(model, lon, lat, h)
         table.set("line", _fmt(line, ok, 9))
         table.set("sample", _fmt(sample, ok, 9))
     return int(np.sum(~ok))

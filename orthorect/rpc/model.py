@@ -127,3 +127,23 @@ class Rpc:
             "LINE_NUM_COEFF": self.line_num.tolist(), "LINE_DEN_COEFF": self.line_den.tolist(),
             "SAMP_NUM_COEFF": self.samp_num.tolist(), "SAMP_DEN_COEFF": self.samp_den.tolist(),
         }
+
+
+def localize_dem(rpc: Rpc, line, sample, dem, tol_m: float = 1e-3, max_iter: int = 50,
+                 h0: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """lon, lat, h of image points on a DEM: height iterated from the DEM until it moves less
+    than ``tol_m`` (GDAL's RPC DEM iteration; it may not converge on steep slopes seen
+    obliquely, where those points get NaN)."""
+    line, sample = np.broadcast_arrays(np.asarray(line, float), np.asarray(sample, float))
+    h = np.full(line.shape, float(np.nanmedian(dem.grid.data)) if h0 is None else h0)
+    done = np.zeros(line.shape, dtype=bool)
+    lon = lat = None
+    for _ in range(max_iter):
+        lon, lat = rpc.localize(line, sample, h)
+        hn = dem.sample(lon, lat)
+        done = np.abs(hn - h) < tol_m
+        h = np.where(np.isfinite(hn), hn, h)
+        if np.all(done | ~np.isfinite(hn)):
+            break
+    bad = ~done
+    return (np.where(bad, np.nan, lon), np.where(bad, np.nan, lat), np.where(bad, np.nan, h))
