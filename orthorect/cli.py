@@ -415,5 +415,13 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
                f"-> {out}")
 
 
+try:  # the batch command lives with its engine (orthorect/batch.py)
+    from .batch import batch as _batch_command
+
+    main.add_command(_batch_command, "batch")
+except ImportError:  # pragma: no cover - while batch.py is being written
+    pass
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
