@@ -2,18 +2,26 @@
 
 * ``qde-ls`` -- plain least squares: the 12-unknown model of :mod:`.qde`, Gauss-Newton with the
   normal equations ``δ = (CᵀC)⁻¹CᵀL`` (λ = 0), full steps, no line search: what the paper calls
-  LS. It fails honestly (singular normal matrix, divergence, no convergence in 60 iterations).
+  LS. It fails honestly (singular normal matrix, divergence, no convergence in 100 iterations).
+  Measured: with 6 points (no redundancy) it diverges in about half the scenes; with 7 it
+  converges slowly (~30 iterations: along the weakest direction, σ² ~ 1e-8 px², the Gauss-Newton
+  matrix ``CᵀC`` misses the residual-curvature term ``Σ rᵢ∇²rᵢ``, so steps overshoot).
 * ``qde-ridge`` -- generalised ridge estimation (GR, Hoerl & Kennard 1970): in the canonical
   coordinates of ``CᵀC = V Λ Vᵀ`` every direction gets its own ridge parameter
   ``k_i = σ̂² / α̂_i²`` from the least-squares canonical coefficients ``α̂`` and the variance of
   unit weight ``σ̂² = |L − Cα̂|² / (2n − 12)``; like QDE it shrinks the total correction from the
-  initial values (``z = (CᵀC + V K Vᵀ)⁻¹ Cᵀ(L + C z)`` at each linearisation), the ``k_i``
-  re-chosen until they settle (or 8 iterations), then frozen. With 6 points the redundancy is 0,
-  ``σ̂²`` is undefined and GR cannot be formed: reported as a failure, as in the paper's table.
+  initial values (``δ = (CᵀC + Γ)⁻¹(CᵀL − Γz)``, ``Γ = V K Vᵀ``), the ``k_i`` re-chosen at each
+  linearisation until they settle (or 8 iterations), then frozen. With 6 points the redundancy
+  is 0, ``σ̂²`` is undefined and GR cannot be formed: reported as a failure, as in the paper's
+  table. Where ``α̂_i`` is noise-inflated (the weakest directions) ``k_i`` is tiny (~1e-8), so
+  GR behaves like LS there, and with 7 points it can fail to converge for the same reason.
 * ``qde-ym`` -- the 13-unknown quaternion model of seed 001's ref. [14] (Yan et al. 2010): the
   four components of ``q0`` as unknowns with ``|q0|² = 1`` as a condition equation (bordered
   normal equations with a Lagrange multiplier), Gauss-Newton, no regularisation. It needs 7
-  points, the count of ref. [14] (13 unknowns, 2 equations per point).
+  points, the count of ref. [14] (13 unknowns, 2 equations per point). Since ``|q0|`` scales
+  the camera-frame direction uniformly and drops out of both image coordinates, the fourth
+  component is an exact null direction of ``C`` that the condition removes: the solution is
+  that of LS (measured identical to 1e-3 px), reached by the same iterations.
 """
 
 from __future__ import annotations

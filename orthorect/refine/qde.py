@@ -74,23 +74,27 @@ linearised problem at every iteration until it settles (relative change < 2 %) o
 iterations, then frozen and the iteration continued to the 1e-6 tolerance. A backtracking line
 search on ``Φ_λ`` guards the far iterations; near the solution, where ``Φ_λ`` is flat to within
 its rounding, the full step is taken. Measured: 3-6 iterations typically (up to ~20 when GCV
-settles on a small λ). The fixed point is a regularised estimate, not the least-squares one:
-with 6-7 points that is the point (least squares interpolates the noise and fails to converge
-in most such fits); with many points GCV's λ is small and it approaches least squares.
+settles on a small λ; 40-60 on a 9 s strip, where the ~1 px model floor makes the residual
+curvature that Gauss-Newton ignores large and convergence linear). The fixed point is a
+regularised estimate, not the least-squares one: with 6-7 points that is the point (least
+squares interpolates the noise; measured over 12 scenes with 6 points it diverged in 5 and
+reached 0.78 px median check error in the others, QDE 0.35 px); with many points GCV's λ is
+small and the estimate approaches least squares.
 
 Initial values = the prior (the paper's step 2; no attitude or ephemeris data used)
 ----------------------------------------------------------------------------------
 Because the total correction is regularised, the initial values are the Tikhonov prior, and
-the paper's "rates zero" start is then a bad prior: an Earth-pointing satellite turns at the
-orbital rate, ~1e-3 rad/s, i.e. hundreds of pixels over the strip (measured: 6-point check
-errors 3.5 px median with it, 0.35 px with the default). The default start (see
+the paper's "rates zero" start is then a poor prior: an Earth-pointing satellite turns at the
+orbital rate, ~1e-3 rad/s, i.e. hundreds of pixels over the strip (measured over 12 scenes,
+6 points: 0.75 px median check error from it, one failure; 0.35 px from the default, none;
+the same from 13 points on). The default start (see
 :func:`initial_values`) is therefore the Earth-pointing frame of a circular orbit placed by an
 affine fit of the control points; ``initial="paper"`` gives step 2 literally (zero rates,
 Wahba attitude from the control points); ``use_nominal=True`` starts from (and regularises
 towards) the nominal ephemeris and attitude, fitted by the linear model over the points' span.
 
 Convergence is reported honestly: non-finite values, a singular system, a residual that blows
-up or 60 iterations without meeting the tolerance give ``converged=False`` and a message starting
+up or 100 iterations without meeting the tolerance give ``converged=False`` and a message starting
 with "不收敛 (did not converge)"; such a result refuses to predict or to become a scene.
 """
 
@@ -118,7 +122,7 @@ GM = 3.986004418e14  # m³/s², WGS84
 OMEGA_EARTH = 7.292115e-5  # rad/s, WGS84
 METHODS = ("qde", "qde-ls", "qde-ridge", "qde-ym")
 TOL = 1e-6  # max |scaled increment| (≈ pixels) for convergence
-MAX_ITER = 60
+MAX_ITER = 100
 NOT_CONVERGED = "不收敛 (did not converge)"
 MIN_POINTS = 6  # 12 unknowns, 2 equations per point
 
@@ -542,7 +546,15 @@ def nominal_values(cam: Camera, scene: SceneModel, gcps: GcpSet) -> InitialValue
 
 @dataclass
 class QdeResult:
-    """A fitted exterior orientation (or an honest failure: ``converged`` False)."""
+    """A fitted exterior orientation (or an honest failure: ``converged`` False).
+
+    ``parameters`` is the method's own vector, named by ``names``: ``X0`` (m, ITRF, at
+    ``t_ref``), ``Ẋ`` (m/s), ``w`` (eq. 9, relative to ``initial.q0``; YM: the four ``q0``
+    components), ``ω`` (rad/s, body frame). ``pose`` is the same as ``X0, Ẋ, q0 (unit), ω``.
+    ``lambdas``: the regularisation of every iteration (px²; GR: the geometric mean of its
+    ``k_i``, all of them in ``extra["ridge_k"]``; 0 for LS and YM). ``control_residuals``:
+    observed − fitted (line, sample) of the control points in ``control_ids`` order, px.
+    """
 
     method: str
     converged: bool
@@ -849,8 +861,12 @@ def solve_tikhonov_gcv(prob: Problem, max_iter: int = MAX_ITER, tol: float = TOL
                             lambdas)
         z, r, tau = zt, rt, taut
         if frozen and t == 1.0 and float(np.max(np.abs(step))) < tol:
+            # what GCV would choose at the solution itself (reported, not used)
+            c = prob.jacobian(z, tau)
+            at_solution, _ = gcv_lambda(c, r + c @ z)
             return Solution(z, True, it, f"converged: max |δ| = {np.max(np.abs(step)):.2e} "
-                            f"(scaled) after {it} iterations, λ = {lam:.4g} px²", lambdas)
+                            f"(scaled) after {it} iterations, λ = {lam:.4g} px²", lambdas,
+                            {"lambda_gcv_at_solution": at_solution})
     return Solution(z, False, max_iter, f"{NOT_CONVERGED}: {max_iter} iterations without "
                     f"max |δ| < {tol:g}", lambdas)
 
@@ -907,10 +923,14 @@ def fit_qde(scene: SceneModel, gcps: GcpSet, method: str = "qde", use_nominal: b
 
     ``method``: ``"qde"`` (seed 001: 12 unknowns, Tikhonov + GCV), ``"qde-ls"`` (plain least
     squares, same model), ``"qde-ridge"`` (generalised ridge estimation) or ``"qde-ym"`` (13
-    unknowns, unit-quaternion condition). Only the points whose role is ``control`` are used;
-    ``use_nominal`` starts from the scene's nominal ephemeris/attitude instead of from the points.
-    Non-convergence is a result (``converged`` False, message "不收敛 ..."), not an exception;
-    too few control points raise :class:`~orthorect.refine.gcps.GcpError`.
+    unknowns, unit-quaternion condition). Only the points whose role is ``control`` are used.
+    The start (which is also the prior the regularised methods shrink towards) is built from the
+    control points and the scene's camera, mounting and line timing: ``initial`` is
+    ``"earth-pointing"`` (default) or ``"paper"`` (seed 001 step 2: zero rates), see
+    :func:`initial_values`; ``use_nominal=True`` starts from the nominal ephemeris/attitude
+    instead. Non-convergence is a result (``converged`` False, message "不收敛 ..."), not an
+    exception; too few control points raise :class:`~orthorect.refine.gcps.GcpError`
+    (6 for the 12-unknown methods, 7 for ``qde-ym``).
     """
     if method not in METHODS:
         raise QdeError(f"unknown method {method!r} (expected one of {', '.join(METHODS)})")
