@@ -365,3 +365,25 @@ def test_non_convergence_is_reported_not_returned(noisy):
         Q.to_scene(res, scene)
     with pytest.raises(Q.QdeError, match="不收敛"):
         Q.check_residuals(res, scene, gk.check)
+
+
+def test_spot5_experiment_tables_match_the_code(tmp_path):
+    """docs/experiments/spot5-qde.* are what `orthorect experiment spot5-qde` writes now."""
+    import json
+    from pathlib import Path
+
+    from orthorect.refine.experiments import spot5_qde
+
+    committed = Path(__file__).parents[1] / "docs" / "experiments" / "spot5-qde.json"
+    ref = json.loads(committed.read_text())
+    now = spot5_qde(tmp_path, size=ref["lines"], seed=ref["seed"])
+    assert (tmp_path / "spot5-qde.md").read_text() == committed.with_suffix(".md").read_text()
+    qde = now["rows"]
+    # QDE converges with 6 points and reaches sub-pixel check errors; more points do not hurt.
+    # (On this seed the simulator's attitude wobble, which q(t) = q0 + ½ ω⊗q0 t cannot follow,
+    # keeps 13 points at ~0.57 px: the issue's 0.4 px holds on 10 of 12 seeds, see test_qde.)
+    for n in ("6", "7", "13", "20"):
+        assert qde[n]["qde"]["converged"]
+        assert qde[n]["qde"]["check_image_rmse_px"] < 0.6
+    assert qde["20"]["qde"]["check_image_rmse_px"] <= qde["6"]["qde"][
+        "check_image_rmse_px"] + 0.05

@@ -196,3 +196,159 @@ def zy3_markdown(r: dict) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+# seed 001 table 2, check points (m): planimetric / Z RMSE, None = 不收敛 (did not converge)
+PAPER_SPOT5_CHECK = {
+    6: {"qde-ls": None, "qde-ridge": None, "qde-ym": "-", "qde": (21.251, 14.249)},
+    7: {"qde-ls": None, "qde-ridge": (18.173, 14.594), "qde-ym": (19.551, 12.116),
+        "qde": (17.445, 11.719)},
+    13: {"qde-ls": None, "qde-ridge": (10.805, 8.580), "qde-ym": (13.034, 8.244),
+         "qde": (10.849, 8.654)},
+    20: {"qde-ls": (29.201, 19.873), "qde-ridge": (7.909, 4.966), "qde-ym": (12.036, 8.850),
+         "qde": (8.179, 5.159)},
+    27: {"qde-ls": "-", "qde-ridge": "-", "qde-ym": "-", "qde": "-"},
+}
+QDE_METHODS = ("qde-ls", "qde-ridge", "qde-ym", "qde")
+
+
+def spot5_qde(outdir: str | Path | None = None, size: int | None = None, seed: int = 2,
+              image_sigma: float = 0.3, ground_sigma: float = 0.5) -> dict:
+    """Seed 001's experiment: a SPOT-5 HRS fore/aft pair, 27 points, 6/7/13/20/27 of them as
+    control, LS / GR / YM / QDE, convergence, check-point image RMSE and the ground errors of
+    the stereo forward intersection (seed 001 tables 1-2)."""
+    from ..simulate import SimulationOptions, simulate, spread_order
+    from .qde import fit_qde, to_scene
+
+    lines = size or 2000
+    rng = np.random.default_rng(seed)
+    views = ("spot5-hrs-fore", "spot5-hrs-aft")
+    with tempfile.TemporaryDirectory() as tmp:
+        dirs = {}
+        for j, sensor in enumerate(views):
+            d = Path(tmp) / sensor
+            simulate(d, SimulationOptions(sensor=sensor, seed=seed, lines=lines, samples=12000,
+                                          n_gcps=0, relief=1500.0, lon=5.3, lat=44.2,
+                                          render=False, error_seed=100 + j))
+            dirs[sensor] = d
+        dem = Dem.open(dirs[views[0]] / "dem.tif")
+        truth = {s: SensorModel(load(d / "truth.json")) for s, d in dirs.items()}
+        nominal = {s: load(d / "scene.json") for s, d in dirs.items()}
+        n_pts = 27
+        cand = 60 * n_pts
+        li = rng.uniform(20, lines - 20, cand)
+        si = rng.uniform(200, 11800, cand)
+        p = intersect_dem(truth[views[0]], li, si, dem)
+        ok = np.all(np.isfinite(p), axis=1)
+        coords = {}
+        for s, m in truth.items():
+            ll, ss = image_from_ground(m, np.where(ok[:, None], p, 0.0))
+            coords[s] = np.stack([ll, ss], axis=1)
+            ok &= (ll > 10) & (ll < lines - 10) & (ss > 10) & (ss < 11990)
+        keep = np.flatnonzero(ok)
+        if keep.size < n_pts:
+            raise RuntimeError(f"only {keep.size} points are seen by both views")
+        order = keep[spread_order(coords[views[0]][keep, 0], coords[views[0]][keep, 1],
+                                  n_pts)][:n_pts]
+        pts = p[order]
+        noisy = pts + rng.normal(0, ground_sigma, pts.shape)
+        lon_g, lat_g, h_g = ecef_to_geodetic(noisy)
+        obs = {s: coords[s][order] + rng.normal(0, image_sigma, (n_pts, 2)) for s in views}
+        true_img = {s: coords[s][order] for s in views}
+        ids = np.array([f"P{i:02d}" for i in range(n_pts)])
+        # the 27 points in the order that spreads the first n best: control = first n
+        rows = {}
+        for n in (6, 7, 13, 20, 27):
+            role = np.array(["control"] * n + ["check"] * (n_pts - n))
+            rows[n] = {}
+            for method in QDE_METHODS:
+                fits, entry = {}, {"converged": True}
+                for s in views:
+                    g = GcpSet(ids, obs[s][:, 0], obs[s][:, 1], lon_g, lat_g, h_g, role, s)
+                    try:
+                        res = fit_qde(nominal[s], g, method)
+                    except Exception as exc:  # noqa: BLE001 - too few points for YM: a cell
+                        entry = {"converged": False, "message": str(exc).split("\n")[0]}
+                        break
+                    if not res.converged:
+                        entry = {"converged": False, "message": res.message}
+                        break
+                    fits[s] = (res, SensorModel(to_scene(res, nominal[s])))
+                    entry.setdefault("iterations", {})[s] = res.iterations
+                if entry["converged"]:
+                    chk = role == "check"
+                    img = []
+                    for s in views:
+                        if chk.any():
+                            pl, ps = image_from_ground(fits[s][1], pts[chk])
+                            img.append(np.hypot(pl - true_img[s][chk, 0],
+                                                ps - true_img[s][chk, 1]))
+                    p3, _ = forward_intersection([fits[s][1] for s in views],
+                                                 [obs[s][:, 0] for s in views],
+                                                 [obs[s][:, 1] for s in views])
+                    e = _enu(p3, noisy)
+                    entry["control"] = _stats(e[~chk])
+                    entry["check"] = _stats(e[chk]) if chk.any() else None
+                    entry["check_image_rmse_px"] = (float(np.sqrt(np.mean(np.concatenate(
+                        img) ** 2))) if img else None)
+                rows[n][method] = entry
+    out = {"experiment": "spot5-qde", "lines": lines, "samples": 12000, "seed": seed,
+           "image_sigma_px": image_sigma, "ground_sigma_m": ground_sigma, "rows": rows,
+           "paper_check_plan_z": {str(k): v for k, v in PAPER_SPOT5_CHECK.items()}}
+    out = json.loads(json.dumps(out))
+    if outdir is not None:
+        outdir = Path(outdir)
+        outdir.mkdir(parents=True, exist_ok=True)
+        (outdir / "spot5-qde.json").write_text(json.dumps(out, indent=1) + "\n")
+        (outdir / "spot5-qde.md").write_text(spot5_markdown(out))
+    return out
+
+
+def spot5_markdown(r: dict) -> str:
+    names = {"qde-ls": "LS", "qde-ridge": "GR", "qde-ym": "YM", "qde": "QDE"}
+    lines = [
+        "# Seed 001 on a simulated SPOT-5 HRS stereo pair: LS, GR, YM and QDE",
+        "",
+        f"`orthorect experiment spot5-qde` — fore and aft views, {r['lines']} lines x "
+        f"{r['samples']} samples each (~{r['lines'] * 0.00075:.1f} s), 1500 m relief, 27 points "
+        f"with {r['image_sigma_px']} px image and {r['ground_sigma_m']} m survey noise; n of "
+        "them (spread over the image) are control points, the other 27 - n check points. Per "
+        "view: exterior orientation from the control points only (no attitude/ephemeris data "
+        "used). Ground errors: stereo forward intersection, RMSE in metres; image: check points "
+        "against their true projection, px. 不收敛 = did not converge.",
+        "",
+        "| n | method | converged | iterations (fore/aft) | check image px | check plan m | "
+        "check U m | control plan m | paper check plan / Z m |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for n, row in r["rows"].items():
+        for m, e in row.items():
+            paper = r["paper_check_plan_z"][str(n)][m]
+            ptxt = ("不收敛" if paper is None else paper if isinstance(paper, str)
+                    else f"{paper[0]:.2f} / {paper[1]:.2f}")
+            if not e["converged"]:
+                lines.append(f"| {n} | {names[m]} | 不收敛 | — | — | — | — | — | {ptxt} |")
+                continue
+            it = "/".join(str(v) for v in e["iterations"].values())
+            ck = e["check"]
+            img = e["check_image_rmse_px"]
+            img_t = "—" if img is None else f"{img:.3f}"
+            plan_t = "—" if ck is None else f"{ck['plan']:.2f}"
+            up_t = "—" if ck is None else f"{ck['U']:.2f}"
+            lines.append(f"| {n} | {names[m]} | yes | {it} | {img_t} | {plan_t} | {up_t} | "
+                         f"{e['control']['plan']:.2f} | {ptxt} |")
+    lines += [
+        "",
+        "What agrees in kind with the paper: plain least squares is the fragile one (it fails "
+        "where the problem has no redundancy and is the least accurate elsewhere), QDE "
+        "converges with 6 points, and the check-point errors fall as control points are added "
+        "and then level off. What differs: the paper's errors are metres to tens of metres "
+        "because its 27 points were measured by hand in a stereo viewer on real SPOT-5 HRS "
+        "images (its own explanation of its residuals' systematic part), ours carry sub-pixel "
+        "noise; our strip is short (the position-linear-in-time model has an along-track floor "
+        "of ~0.0115 px x D^2 for a strip of D seconds, measured: 0.23 line at 3 s, 2 lines at "
+        "9 s), and YM equals LS here because the quaternion's length drops out of the image "
+        "coordinates, so its unit-norm condition only removes a null direction.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -7,20 +7,9 @@ import subprocess
 from pathlib import Path
 
 import rasterio
-from rasterio.rpc import RPC
 
 from .model import Rpc
-
-
-def to_rasterio(rpc: Rpc) -> RPC:
-    """rasterio's RPC object (GeoTIFF RPC tags) of our model; same origin (pixel centres)."""
-    d = rpc.as_dict()
-    return RPC(height_off=d["HEIGHT_OFF"], height_scale=d["HEIGHT_SCALE"],
-               lat_off=d["LAT_OFF"], lat_scale=d["LAT_SCALE"], line_den_coeff=d["LINE_DEN_COEFF"],
-               line_num_coeff=d["LINE_NUM_COEFF"], line_off=d["LINE_OFF"],
-               line_scale=d["LINE_SCALE"], long_off=d["LONG_OFF"], long_scale=d["LONG_SCALE"],
-               samp_den_coeff=d["SAMP_DEN_COEFF"], samp_num_coeff=d["SAMP_NUM_COEFF"],
-               samp_off=d["SAMP_OFF"], samp_scale=d["SAMP_SCALE"])
+from .read import rpc_to_rasterio
 
 
 def attach_rpc(src: str | Path, dst: str | Path, rpc: Rpc) -> None:
@@ -30,7 +19,7 @@ def attach_rpc(src: str | Path, dst: str | Path, rpc: Rpc) -> None:
         prof.pop("transform", None)
         prof.pop("crs", None)
         data = s.read()
-    with rasterio.open(dst, "w", **prof, rpcs=to_rasterio(rpc)) as d:
+    with rasterio.open(dst, "w", **prof, rpcs=rpc_to_rasterio(rpc)) as d:
         d.write(data)
 
 

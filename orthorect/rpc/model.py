@@ -68,9 +68,10 @@ class Rpc:
     # -- ground -> image -------------------------------------------------------------------
 
     def normalise(self, lon, lat, h):
-        return ((np.asarray(lon, float) - self.lon_off) / self.lon_scale,
-                (np.asarray(lat, float) - self.lat_off) / self.lat_scale,
-                (np.asarray(h, float) - self.h_off) / self.h_scale)
+        lon, lat, h = np.broadcast_arrays(np.asarray(lon, float), np.asarray(lat, float),
+                                          np.asarray(h, float))
+        return ((lon - self.lon_off) / self.lon_scale, (lat - self.lat_off) / self.lat_scale,
+                (h - self.h_off) / self.h_scale)
 
     def project(self, lon, lat, h) -> tuple[np.ndarray, np.ndarray]:
         """Image (line, sample) of geodetic lon, lat (degrees), ellipsoidal height (m)."""
