@@ -1,6 +1,7 @@
 /* RPC00B evaluation per output pixel (ground -> image), numpy twin: orthorect.rpc.model.Rpc.
  * coefficients: 80 doubles (line num, line den, samp num, samp den, 20 each, RPC00B order),
- * norm: 10 doubles (line_off, samp_off, lat_off, lon_off, h_off, then the five scales). */
+ * norm: 16 doubles (line_off, samp_off, lat_off, lon_off, h_off, then the five scales, then
+ * the bias compensation a0 a1 a2 b0 b1 b2: line' = line + a0 + a1 line + a2 sample, ...). */
 #include "common.h"
 
 inline double rpc_poly(__constant const double *c, double x, double y, double z) {
@@ -13,9 +14,9 @@ inline double rpc_poly(__constant const double *c, double x, double y, double z)
 inline double2 rpc_project(__constant const double *c, __constant const double *nm, double lon,
                            double lat, double h) {
     double x = (lon - nm[3]) / nm[8], y = (lat - nm[2]) / nm[7], z = (h - nm[4]) / nm[9];
-    double l = rpc_poly(c, x, y, z) / rpc_poly(c + 20, x, y, z);
-    double s = rpc_poly(c + 40, x, y, z) / rpc_poly(c + 60, x, y, z);
-    return (double2)(l * nm[5] + nm[0], s * nm[6] + nm[1]);
+    double l = rpc_poly(c, x, y, z) / rpc_poly(c + 20, x, y, z) * nm[5] + nm[0];
+    double s = rpc_poly(c + 40, x, y, z) / rpc_poly(c + 60, x, y, z) * nm[6] + nm[1];
+    return (double2)(l + nm[10] + nm[11] * l + nm[12] * s, s + nm[13] + nm[14] * l + nm[15] * s);
 }
 
 /* every pixel of a tile (or those in idx when n_idx > 0): ground point -> RPC image point */

@@ -302,7 +302,8 @@ def compare(ortho_path: str, reference: str, report: str | None) -> None:
             tmp.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
 
 
-REFINE_METHODS = ["los-affine", "los-shift", "qde", "qde-ls", "qde-ridge", "qde-ym"]
+REFINE_METHODS = ["los-affine", "los-shift", "qde", "qde-ls", "qde-ridge", "qde-ym", "shift",
+                  "affine"]
 
 
 @main.command()
@@ -320,9 +321,24 @@ REFINE_METHODS = ["los-affine", "los-shift", "qde", "qde-ls", "qde-ridge", "qde-
 @click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
               help="GCP heights are orthometric: convert them with this geoid grid.")
 @click.option("--robust", is_flag=True, help="Reject outliers (RANSAC) and name them.")
-def refine(model, gcps_path, method, out, report, plot, geoid, robust) -> None:
-    """Refine MODEL from ground control points (seed 000 LOS correction, seed 001 QDE)."""
+@click.option("--rpc", "use_rpc", is_flag=True,
+              help="MODEL is an RPC: image-space bias compensation, --method shift|affine; "
+                   "--out .RPB/_RPC.TXT (shift) or .json (either).")
+def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc) -> None:
+    """Refine MODEL from ground control points (seed 000 LOS correction, seed 001 QDE,
+    Grodecki & Dial RPC bias compensation)."""
     from .refine.run import run_refine
+
+    if use_rpc or method in ("shift", "affine"):
+        if not (use_rpc and method in ("shift", "affine")):
+            raise click.UsageError("RPC bias compensation is --rpc with --method shift|affine")
+        from .refine.run import run_rpc_bias
+
+        rep = run_rpc_bias(model, gcps_path, method, out, report=report, geoid=geoid)
+        click.echo(f"RPC {method}: check points ({rep['check']['n']}) image RMSE "
+                   f"{rep['check_before_px']:.3f} px -> {rep['check_after_px']:.3f} px; control "
+                   f"{rep['control']['n']} -> {out}")
+        return
 
     rep = run_refine(model, gcps_path, method, out, report=report, plot=plot, geoid=geoid,
                      robust=robust)

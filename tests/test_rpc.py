@@ -113,3 +113,33 @@ def test_bad_rpc_coefficients():
         Rpc(np.zeros(19), np.ones(20), np.zeros(20), np.ones(20), 0, 0, 0, 0, 0, 1, 1, 1, 1, 1)
     with pytest.raises(RpcError, match="h_scale must be a non-zero number"):
         Rpc(np.zeros(20), np.ones(20), np.zeros(20), np.ones(20), 0, 0, 0, 0, 0, 1, 1, 1, 1, 0)
+
+
+def test_bias_compensation_shift_and_affine():
+    from orthorect.refine.gcps import GcpSet
+    from orthorect.rpc.bias import fit_bias
+
+    rng = np.random.default_rng(4)
+    true = Rpc(np.r_[0, 0, -1.0, np.zeros(17)], np.r_[1.0, np.zeros(19)],
+               np.r_[0, 1.0, np.zeros(18)], np.r_[1.0, np.zeros(19)],
+               5000.0, 5000.0, 44.0, 5.0, 500.0, 5000.0, 5000.0, 0.05, 0.07, 500.0)
+    lon = rng.uniform(4.95, 5.05, 40)
+    lat = rng.uniform(43.97, 44.03, 40)
+    h = rng.uniform(100, 900, 40)
+    line, samp = true.project(lon, lat, h)
+    biased = Rpc(true.line_num, true.line_den, true.samp_num, true.samp_den,
+                 5003.2, 4998.3, 44.0, 5.0, 500.0, 5000.0, 5000.0, 0.05, 0.07, 500.0)
+    obs_l = line + rng.normal(0, 0.2, 40)
+    obs_s = samp + rng.normal(0, 0.2, 40)
+    role = np.array(["control"] * 6 + ["check"] * 34)
+    g = GcpSet(np.array([f"g{i}" for i in range(40)]), obs_l, obs_s, lon, lat, h, role)
+    for method in ("shift", "affine"):
+        fixed = fit_bias(biased, g, method)
+        cl, cs = fixed.project(g.check.lon, g.check.lat, g.check.height)
+        tl, ts = true.project(g.check.lon, g.check.lat, g.check.height)
+        assert np.sqrt(np.mean((cl - tl) ** 2 + (cs - ts) ** 2)) < 0.2
+    # a shift folds into the offsets when written; an affine bias cannot be RPC00B
+    d = fit_bias(biased, g, "shift").as_dict()
+    assert d["LINE_OFF"] == pytest.approx(5000.0, abs=0.2)
+    with pytest.raises(RpcError, match="affine bias compensation cannot be written"):
+        fit_bias(biased, g, "affine").as_dict()

@@ -116,7 +116,7 @@ class TileKernels:
             coef = np.concatenate([rpc.line_num, rpc.line_den, rpc.samp_num, rpc.samp_den])
             norm = np.array([rpc.line_off, rpc.samp_off, rpc.lat_off, rpc.lon_off, rpc.h_off,
                              rpc.line_scale, rpc.samp_scale, rpc.lat_scale, rpc.lon_scale,
-                             rpc.h_scale])
+                             rpc.h_scale, *np.asarray(rpc.bias, float).ravel()])
             self.rpc = (self._buf(coef), self._buf(norm))
         z = np.ascontiguousarray(dem_values, dtype=np.float32)
         self.dem_shape = z.shape

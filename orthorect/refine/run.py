@@ -64,3 +64,38 @@ def run_refine(model_path: str, gcps_path: str, method: str, out: str,
     if plot:
         residual_plot(plot, after, g, f"{method}: residuals after refinement")
     return rep
+
+
+def run_rpc_bias(rpc_path: str, gcps_path: str, method: str, out: str,
+                 report: str | None = None, geoid: str | None = None) -> dict:
+    """RPC bias compensation (Grodecki & Dial) and its before/after image statistics."""
+    import numpy as np
+
+    from ..rpc.bias import fit_bias
+    from ..rpc.read import read_rpc, write_rpb, write_rpc_json, write_rpc_txt
+
+    rpc = read_rpc(rpc_path)
+    g = read_gcps(gcps_path, geoid=Grid.open(geoid) if geoid else None)
+    fixed = fit_bias(rpc, g, method)
+
+    def rmse(m, s):
+        if len(s) == 0:
+            return float("nan")
+        pl, ps = m.project(s.lon, s.lat, s.height)
+        return float(np.sqrt(np.mean((pl - s.line) ** 2 + (ps - s.sample) ** 2)))
+
+    rep = {"rpc": str(rpc_path), "method": method, "bias": fixed.bias.tolist(),
+           "control": {"n": len(g.control), "rmse_px": rmse(fixed, g.control)},
+           "check": {"n": len(g.check)}, "check_before_px": rmse(rpc, g.check),
+           "check_after_px": rmse(fixed, g.check)}
+    low = str(out).lower()
+    if low.endswith(".rpb"):
+        write_rpb(fixed, out)
+    elif low.endswith("_rpc.txt"):
+        write_rpc_txt(fixed, out)
+    else:
+        write_rpc_json(fixed, out)
+    if report:
+        with atomic_path(report) as tmp:
+            tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    return rep

@@ -52,8 +52,12 @@ class Rpc:
     h_scale: float
     source: str = "<memory>"
     extra: dict = field(default_factory=dict)
+    # image-space bias compensation (Grodecki & Dial 2003): line' = line + a0 + a1 line + a2
+    # sample, sample' = sample + b0 + b1 line + b2 sample; rows (a, b)
+    bias: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
 
     def __post_init__(self) -> None:
+        self.bias = np.asarray(self.bias, dtype=np.float64).reshape(2, 3)
         for name in ("line_num", "line_den", "samp_num", "samp_den"):
             a = np.asarray(getattr(self, name), dtype=np.float64).ravel()
             if a.size != 20 or not np.all(np.isfinite(a)):
@@ -76,9 +80,12 @@ class Rpc:
     def project(self, lon, lat, h) -> tuple[np.ndarray, np.ndarray]:
         """Image (line, sample) of geodetic lon, lat (degrees), ellipsoidal height (m)."""
         t = rpc_terms(*self.normalise(lon, lat, h))
-        line = (t @ self.line_num) / (t @ self.line_den)
-        samp = (t @ self.samp_num) / (t @ self.samp_den)
-        return line * self.line_scale + self.line_off, samp * self.samp_scale + self.samp_off
+        line = (t @ self.line_num) / (t @ self.line_den) * self.line_scale + self.line_off
+        samp = (t @ self.samp_num) / (t @ self.samp_den) * self.samp_scale + self.samp_off
+        if np.any(self.bias):
+            (a0, a1, a2), (b0, b1, b2) = self.bias
+            line, samp = (line + a0 + a1 * line + a2 * samp, samp + b0 + b1 * line + b2 * samp)
+        return line, samp
 
     # -- image -> ground -------------------------------------------------------------------
 
@@ -118,9 +125,16 @@ class Rpc:
         return np.where(bad, np.nan, lon), np.where(bad, np.nan, lat)
 
     def as_dict(self) -> dict:
-        """GDAL's RPC metadata keys (as rasterio's ``RPC`` takes them), our origin = RPC's."""
+        """GDAL's RPC metadata keys (as rasterio's ``RPC`` takes them), our origin = RPC's.
+
+        A shift bias folds into the offsets exactly; an affine bias has no RPC00B form.
+        """
+        if np.any(self.bias[:, 1:]):
+            raise RpcError(f"{self.source}: an affine bias compensation cannot be written as "
+                           "RPC00B (only a shift can); keep the refined model as JSON")
         return {
-            "LINE_OFF": self.line_off, "SAMP_OFF": self.samp_off, "LAT_OFF": self.lat_off,
+            "LINE_OFF": self.line_off + self.bias[0, 0],
+            "SAMP_OFF": self.samp_off + self.bias[1, 0], "LAT_OFF": self.lat_off,
             "LONG_OFF": self.lon_off, "HEIGHT_OFF": self.h_off,
             "LINE_SCALE": self.line_scale, "SAMP_SCALE": self.samp_scale,
             "LAT_SCALE": self.lat_scale, "LONG_SCALE": self.lon_scale,

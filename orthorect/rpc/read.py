@@ -586,6 +586,46 @@ _GDAL_EXTENSIONS = {".tif", ".tiff", ".ntf", ".nitf", ".r0", ".jp2", ".vrt", ".i
                     ".ntif"}
 
 
+RPC_JSON = "orthorect-rpc/1"
+
+
+def write_rpc_json(rpc: Rpc, path: PathType) -> None:
+    """Our own JSON of an RPC with its bias compensation (an affine bias has no RPC00B form)."""
+    import json
+
+    d = {"format": RPC_JSON, "coefficients": {k: v.tolist() for k, v in _coefficients(
+        rpc).items()}, "bias": np.asarray(rpc.bias).tolist(),
+        "offsets_scales": {"LINE_OFF": rpc.line_off, "SAMP_OFF": rpc.samp_off,
+                           "LAT_OFF": rpc.lat_off, "LONG_OFF": rpc.lon_off,
+                           "HEIGHT_OFF": rpc.h_off, "LINE_SCALE": rpc.line_scale,
+                           "SAMP_SCALE": rpc.samp_scale, "LAT_SCALE": rpc.lat_scale,
+                           "LONG_SCALE": rpc.lon_scale, "HEIGHT_SCALE": rpc.h_scale}}
+    from ..rasterio_io import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(d, indent=1) + "\n", encoding="utf-8")
+
+
+def read_rpc_json(path: PathType) -> Rpc:
+    import json
+
+    p = _path(path)
+    try:
+        d = json.loads(_read_text(p))
+        if d.get("format") != RPC_JSON:
+            raise RpcError(f"{p}: not an {RPC_JSON} file (format {d.get('format')!r})")
+        c, o = d["coefficients"], d["offsets_scales"]
+        return Rpc(c["LINE_NUM_COEFF"], c["LINE_DEN_COEFF"], c["SAMP_NUM_COEFF"],
+                   c["SAMP_DEN_COEFF"], o["LINE_OFF"], o["SAMP_OFF"], o["LAT_OFF"],
+                   o["LONG_OFF"], o["HEIGHT_OFF"], o["LINE_SCALE"], o["SAMP_SCALE"],
+                   o["LAT_SCALE"], o["LONG_SCALE"], o["HEIGHT_SCALE"], source=str(p),
+                   bias=d.get("bias", np.zeros((2, 3))))
+    except (KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, RpcError):
+            raise
+        raise RpcError(f"{p}: bad {RPC_JSON} file: {exc}") from None
+
+
 def read_rpc(path: PathType) -> Rpc:
     """Read an RPC from any supported file, choosing the reader from content and extension.
 
@@ -596,6 +636,8 @@ def read_rpc(path: PathType) -> Rpc:
     * anything else (GeoTIFF, NITF, JP2...): GDAL, which also finds sidecars beside images.
     """
     p = _path(path)
+    if p.suffix.lower() == ".json":
+        return read_rpc_json(p)
     if p.suffix.lower() in _GDAL_EXTENSIONS - {".vrt"}:
         return read_gdal(p)
     with p.open("rb") as f:
@@ -641,12 +683,12 @@ def _fmt(v: float) -> str:
 
 
 def _values(rpc: Rpc) -> dict[str, float]:
-    """GDAL's single-valued RPC keys of ``rpc`` (our convention = GDAL's)."""
-    return {"LINE_OFF": rpc.line_off, "SAMP_OFF": rpc.samp_off, "LAT_OFF": rpc.lat_off,
-            "LONG_OFF": rpc.lon_off, "HEIGHT_OFF": rpc.h_off,
-            "LINE_SCALE": rpc.line_scale, "SAMP_SCALE": rpc.samp_scale,
-            "LAT_SCALE": rpc.lat_scale, "LONG_SCALE": rpc.lon_scale,
-            "HEIGHT_SCALE": rpc.h_scale}
+    """GDAL's single-valued RPC keys of ``rpc`` (our convention = GDAL's; a shift bias
+    compensation folded into the offsets, an affine one refused by :meth:`Rpc.as_dict`)."""
+    d = rpc.as_dict()
+    return {k: d[k] for k in ("LINE_OFF", "SAMP_OFF", "LAT_OFF", "LONG_OFF", "HEIGHT_OFF",
+                              "LINE_SCALE", "SAMP_SCALE", "LAT_SCALE", "LONG_SCALE",
+                              "HEIGHT_SCALE")}
 
 
 def _coefficients(rpc: Rpc) -> dict[str, np.ndarray]:
@@ -658,16 +700,17 @@ def rpc_to_rasterio(rpc: Rpc) -> rasterio.rpc.RPC:
     """A :class:`rasterio.rpc.RPC` (GDAL convention = ours) to write GeoTIFF RPC tags:
     ``rasterio.open(path, "w", ..., rpcs=rpc_to_rasterio(rpc))``."""
     eb, er = rpc.extra.get("err_bias"), rpc.extra.get("err_rand")
+    v = _values(rpc)
     return rasterio.rpc.RPC(
         height_off=float(rpc.h_off), height_scale=float(rpc.h_scale),
         lat_off=float(rpc.lat_off), lat_scale=float(rpc.lat_scale),
         line_den_coeff=[float(c) for c in rpc.line_den],
         line_num_coeff=[float(c) for c in rpc.line_num],
-        line_off=float(rpc.line_off), line_scale=float(rpc.line_scale),
+        line_off=float(v["LINE_OFF"]), line_scale=float(rpc.line_scale),
         long_off=float(rpc.lon_off), long_scale=float(rpc.lon_scale),
         samp_den_coeff=[float(c) for c in rpc.samp_den],
         samp_num_coeff=[float(c) for c in rpc.samp_num],
-        samp_off=float(rpc.samp_off), samp_scale=float(rpc.samp_scale),
+        samp_off=float(v["SAMP_OFF"]), samp_scale=float(rpc.samp_scale),
         err_bias=None if eb is None else float(eb),
         err_rand=None if er is None else float(er),
     )
