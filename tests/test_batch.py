@@ -1,0 +1,237 @@
+"""orthorect batch: manifests, a LocalCluster with a corrupt scene and a killed worker, --resume."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rasterio
+from click.testing import CliRunner
+
+from orthorect.batch import KILL_ONCE_ENV, glob_jobs, read_manifest, sidecar_path
+from orthorect.cli import main
+
+N_SCENES = 5
+BAD = "s2"  # its image.tif is truncated
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    """5 small simulated scenes (s2 corrupt) and single-scene ortho references of the others."""
+    from orthorect.engine.ortho import OrthoOptions, orthorectify
+    from orthorect.simulate import SimulationOptions, simulate
+
+    root = tmp_path_factory.mktemp("batch")
+    refs = {}
+    for i in range(N_SCENES):
+        d = root / "scenes" / f"s{i}"
+        simulate(d, SimulationOptions(seed=10 + i, lines=256, samples=256, n_gcps=0,
+                                      render=False))
+        if d.name == BAD:
+            with open(d / "image.tif", "r+b") as fh:
+                fh.truncate(os.path.getsize(d / "image.tif") // 5)
+            continue
+        ref = root / "ref" / f"{d.name}.tif"
+        ref.parent.mkdir(exist_ok=True)
+        orthorectify(d / "image.tif", d / "truth.json", d / "dem.tif", ref, OrthoOptions())
+        with rasterio.open(ref) as ds:
+            refs[d.name] = (ds.read(), ds.transform, ds.crs)
+    return root, refs
+
+
+def _manifest(root: Path, name: str = "jobs.csv", **extra) -> Path:
+    """A CSV manifest with paths relative to its folder, outputs relative to --out-dir."""
+    path = root / name
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["image", "model", "dem", "out", *extra])
+        for i in range(N_SCENES):
+            s = f"scenes/s{i}"
+            w.writerow([f"{s}/image.tif", f"{s}/truth.json", f"{s}/dem.tif", f"s{i}.tif",
+                        *extra.values()])
+    return path
+
+
+def _check_outputs(out: Path, refs: dict) -> None:
+    for name, (data, transform, crs) in refs.items():
+        with rasterio.open(out / f"{name}.tif") as ds:
+            np.testing.assert_array_equal(ds.read(), data)
+            assert ds.transform == transform and ds.crs == crs
+        assert sidecar_path(out / f"{name}.tif").exists()
+    assert not (out / f"{BAD}.tif").exists()
+    assert not list(out.glob(".*.part-*")), "a temporary output was left behind"
+
+
+def _report(out: Path) -> dict:
+    rep = json.loads((out / "batch-report.json").read_text())
+    assert (out / "batch-report.md").exists()
+    return rep
+
+
+def _by_id(rep: dict) -> dict:
+    return {Path(r["out"]).stem: r for r in rep["jobs"]}
+
+
+def test_cluster_two_workers_corrupt_scene_fails_alone(scenes, tmp_path):
+    root, refs = scenes
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["batch", str(_manifest(root)), "--out-dir", str(out),
+                                  "--workers", "2", "--quiet"])
+    assert r.exit_code == 1, r.output
+    assert BAD in r.output and "1 of 5 jobs failed" in r.output
+    _check_outputs(out, refs)
+    rep = _report(out)
+    jobs = _by_id(rep)
+    assert rep["totals"]["ok"] == 4 and rep["totals"]["failed"] == 1
+    bad = jobs[BAD]
+    assert bad["status"] == "failed" and "RasterioIOError" in bad["error"]
+    for name in refs:
+        j = jobs[name]
+        assert j["status"] == "ok" and j["error"] is None
+        assert j["seconds"] > 0 and j["mpx_per_s"] > 0 and j["grid_error_max_px"] <= 0.01
+    assert len({j["pid"] for j in jobs.values()}) == 2, "both workers took jobs"
+    md = (out / "batch-report.md").read_text()
+    assert "| s2.tif | failed |" in md and "RasterioIOError" in md
+
+
+def test_cluster_worker_killed_mid_run_is_retried(scenes, tmp_path, monkeypatch):
+    root, refs = scenes
+    out = tmp_path / "out"
+    marker = tmp_path / "killed.txt"
+    # the job writing s3.tif SIGKILLs its own worker process at its first tile, once
+    monkeypatch.setenv(KILL_ONCE_ENV, f"{marker}:s3.tif")
+    r = CliRunner().invoke(main, ["batch", str(_manifest(root)), "--out-dir", str(out),
+                                  "--workers", "2", "--retries", "2", "--quiet"])
+    assert marker.exists(), "the kill hook did not fire"
+    killed_pid = int(marker.read_text().split()[2])
+    assert r.exit_code == 1, r.output  # s2 is still corrupt
+    _check_outputs(out, refs)
+    jobs = _by_id(_report(out))
+    assert jobs["s3"]["status"] == "ok" and jobs["s3"]["pid"] != killed_pid
+    assert [n for n, j in jobs.items() if j["status"] == "failed"] == [BAD]
+
+
+def test_resume_after_interrupted_run_redoes_only_what_is_missing(scenes, tmp_path):
+    root, refs = scenes
+    out = tmp_path / "out"
+    man = _manifest(root, "jobs-resume.csv")
+    marker = tmp_path / "killed.txt"
+    # an in-process run killed (SIGKILL) in the middle of its 4th job, s3
+    env = dict(os.environ, **{KILL_ONCE_ENV: f"{marker}:s3.tif"})
+    p = subprocess.run([sys.executable, "-m", "orthorect.cli", "batch", str(man), "--out-dir",
+                        str(out), "--quiet"], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == -9, p.stderr
+    assert (out / "s0.tif").exists() and (out / "s1.tif").exists()
+    assert not (out / "s3.tif").exists() and not (out / "s4.tif").exists()
+    assert list(out.glob(".s3.tif.part-*")), "the killed job left its temporary output"
+    assert not (out / "batch-report.json").exists()
+    mtimes = {n: (out / f"{n}.tif").stat().st_mtime_ns for n in ("s0", "s1")}
+
+    r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(out), "--resume",
+                                  "--quiet"])
+    assert r.exit_code == 1, r.output
+    jobs = _by_id(_report(out))
+    status = {n: j["status"] for n, j in jobs.items()}
+    assert status == {"s0": "skipped", "s1": "skipped", "s2": "failed", "s3": "ok",
+                      "s4": "ok"}
+    assert {n: (out / f"{n}.tif").stat().st_mtime_ns for n in ("s0", "s1")} == mtimes
+    _check_outputs(out, refs)
+
+    # complete means verified: a truncated output and a changed input are redone, a present
+    # output without its sidecar (killed between the rename and the sidecar) too
+    with open(out / "s0.tif", "r+b") as fh:
+        fh.truncate(os.path.getsize(out / "s0.tif") - 1000)
+    sidecar_path(out / "s4.tif").unlink()
+    dem = root / "scenes" / "s1" / "dem.tif"
+    st = dem.stat()
+    os.utime(dem, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))
+    r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(out), "--resume",
+                                  "--quiet"])
+    status = {n: j["status"] for n, j in _by_id(_report(out)).items()}
+    assert status == {"s0": "ok", "s1": "ok", "s2": "failed", "s3": "skipped", "s4": "ok"}
+    _check_outputs(out, refs)
+
+
+def test_manifest_errors_name_row_and_key(scenes, tmp_path):
+    root, _ = scenes
+    s = "scenes/s0"
+    man = root / "bad.csv"
+    man.write_text(
+        "image,model,dem,out,res,resampling\n"
+        f"{s}/image.tif,{s}/truth.json,{s}/dem.tif,a.tif,,\n"  # row 1 fine
+        f"{s}/image.tif,{s}/truth.json,,b.tif,,\n"  # row 2: no dem
+        f"{s}/image.tif,{s}/truth.json,{s}/dem.tif,c.tif,abc,\n"  # row 3: res
+        f"{s}/image.tif,{s}/nope.json,{s}/dem.tif,d.tif,,cubic\n"  # row 4: model, resampling
+        f"{s}/image.tif,{s}/truth.json,{s}/dem.tif,a.tif,2,\n")  # row 5: duplicate out
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(out)])
+    assert r.exit_code == 2
+    msg = r.output
+    assert "nothing was run" in msg
+    assert "bad.csv row 2 (line 3), key 'dem': missing" in msg
+    assert "bad.csv row 3 (line 4), key 'res': expected a number > 0, got 'abc'" in msg
+    assert "bad.csv row 4 (line 5), key 'model': no such file" in msg
+    assert "bad.csv row 4 (line 5), key 'resampling'" in msg
+    assert "bad.csv row 5 (line 6), key 'out'" in msg and "also the output of bad.csv row 1" in msg
+    assert not out.exists()
+
+    (root / "bad-col.csv").write_text("image,model,dem,out,resolution\n")
+    r = CliRunner().invoke(main, ["batch", str(root / "bad-col.csv"), "--out-dir", str(out)])
+    assert r.exit_code == 2 and "header, key 'resolution': unknown column" in r.output
+
+    (root / "bad.json").write_text(json.dumps([
+        {"image": f"{s}/image.tif", "model": f"{s}/truth.json", "dem": f"{s}/dem.tif",
+         "out": "x.tif", "tile": 8},
+        {"image": f"{s}/image.tif", "model": f"{s}/truth.json", "rpc": "@image",
+         "dem": f"{s}/dem.tif", "out": "y.tif", "bounds": [1, 2, 3]}]))
+    with pytest.raises(Exception) as ei:
+        read_manifest(root / "bad.json", out)
+    msg = str(ei.value.message)
+    assert "bad.json row 1, key 'tile': expected an integer 16..4096, got 8" in msg
+    assert "bad.json row 2, key 'rpc': give exactly one of 'model' and 'rpc'" in msg
+    assert "bad.json row 2, key 'bounds': expected 4 numbers W S E N" in msg
+
+
+def test_json_manifest_and_glob_form_make_the_same_jobs(scenes, tmp_path, monkeypatch):
+    root, _ = scenes
+    monkeypatch.chdir(root)
+    out = tmp_path / "out"
+    g = glob_jobs("scenes/*/image.tif", out, "{dir}/truth.json", None, "{dir}/dem.tif", None,
+                  "{parent}.tif", {"resampling": "bicubic"})
+    items = [{"image": f"scenes/s{i}/image.tif", "model": f"scenes/s{i}/truth.json",
+              "dem": f"scenes/s{i}/dem.tif", "out": f"s{i}.tif", "resampling": "bicubic"}
+             for i in range(N_SCENES)]
+    (root / "jobs.json").write_text(json.dumps(items))
+    m = read_manifest(root / "jobs.json", out)
+    assert [j.as_dict() | {"where": ""} for j in g] == [j.as_dict() | {"where": ""} for j in m]
+    assert g[0].options["resampling"] == "bicubic" and g[0].options["tile"] == 512
+    assert g[3].out == str(out.resolve() / "s3.tif")
+    # the default output pattern keeps the layout under --out-dir; a field typo is named
+    g = glob_jobs("scenes/*/image.tif", out, "{dir}/truth.json", None, "{dir}/dem.tif", None,
+                  "{reldir}/{stem}_ortho.tif")
+    assert g[1].out == str(out.resolve() / "s1" / "image_ortho.tif")
+    r = CliRunner().invoke(main, ["batch", "scenes/*/image.tif", "--model-pattern",
+                                  "{folder}/truth.json", "--dem", "{dir}/dem.tif", "--out-dir",
+                                  str(out)])
+    assert r.exit_code == 2 and "unknown field {folder}" in r.output
+
+
+def test_in_process_glob_run(scenes, tmp_path, monkeypatch):
+    root, refs = scenes
+    work = tmp_path / "w"
+    shutil.copytree(root / "scenes", work / "scenes")
+    monkeypatch.chdir(work)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["batch", "scenes/*/image.tif", "--model-pattern",
+                                  "{dir}/truth.json", "--dem", "{dir}/dem.tif",
+                                  "--out-pattern", "{parent}.tif", "--out-dir", str(out)])
+    assert r.exit_code == 1 and "4 ok, 1 failed" in r.output
+    _check_outputs(out, refs)
