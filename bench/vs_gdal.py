@@ -67,7 +67,18 @@ def main() -> None:
                   grid.west + grid.width * grid.res, grid.north)
         crs = grid.crs.to_string()
         npx = grid.width * grid.height
-        times = {"orthorect": [], "gdalwarp": [], "gdalwarp -et 0": []}
+        times = {"orthorect": [], "gdalwarp": [], "gdalwarp -et 0": [], "otb": []}
+        import os
+        import shutil
+
+        from orthorect.rpc.gdal import write_ossim_geom
+
+        otb = shutil.which("otbcli_OrthoRectification")
+        if otb:  # OTB reads OSSIM .geom RPCs, and DEMs from a folder
+            write_ossim_geom(rpc, d / "image_rpc.geom", args.size, args.size)
+            (d / "otbdem").mkdir(exist_ok=True)
+            if not (d / "otbdem" / "dem.tif").exists():
+                shutil.copy(d / "dem.tif", d / "otbdem" / "dem.tif")
         for _ in range(args.repeat):
             t = time.perf_counter()
             subprocess.run([sys.executable, "-c", RUN, str(d), str(Path(tmp) / "o.tif")],
@@ -78,6 +89,18 @@ def main() -> None:
                 gdalwarp_rpc(d / "image_rpc.tif", Path(tmp) / "g.tif", d / "dem.tif", crs,
                              bounds, grid.res, exact=exact, point_kernel=False)
                 times[label].append(time.perf_counter() - t)
+            if otb:  # its own defaults (4-spacing deformation grid), same CRS and spacing
+                t = time.perf_counter()
+                subprocess.run([otb, "-io.in", f"{d}/image_rpc.tif?&geom={d}/image_rpc.geom",
+                                "-io.out", str(Path(tmp) / "otb.tif"), "uint16", "-map", "epsg",
+                                "-map.epsg.code", crs.split(":")[1], "-outputs.mode",
+                                "autosize", "-outputs.spacingx", str(grid.res),
+                                "-outputs.spacingy", str(-grid.res), "-elev.dem",
+                                str(d / "otbdem"), "-interpolator", "linear"], check=True,
+                               capture_output=True,
+                               env=dict(os.environ, OTB_LOGGER_LEVEL="WARNING"))
+                times["otb"].append(time.perf_counter() - t)
+        times = {k: v for k, v in times.items() if v}
     med = {k: statistics.median(v) for k, v in times.items()}
     res = {"machine": platform.processor() or platform.machine(), "size": args.size,
            "output_px": npx, "seconds_median": med,

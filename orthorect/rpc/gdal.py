@@ -47,3 +47,21 @@ def gdalwarp_rpc(src: str | Path, dst: str | Path, dem: str | Path, crs: str,
     cmd += (extra or []) + [str(src), str(dst)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return cmd
+
+
+def write_ossim_geom(rpc: Rpc, path: str | Path, lines: int, samples: int) -> None:
+    """An OSSIM keyword list (``type: ossimRpcModel``) for OTB; origin unchanged (OSSIM's =
+    ours, checked by the reader's tests against OTB's own reference points)."""
+    d = rpc.as_dict()
+    out = ["type:  ossimRpcModel", "polynomial_format:  B", f"number_lines:  {lines}",
+           f"number_samples:  {samples}", f"rect:  0 0 {samples - 1} {lines - 1}",
+           "bias_error:  0", "rand_error:  0"]
+    keys = {"LINE_OFF": "line_off", "SAMP_OFF": "samp_off", "LAT_OFF": "lat_off",
+            "LONG_OFF": "long_off", "HEIGHT_OFF": "height_off", "LINE_SCALE": "line_scale",
+            "SAMP_SCALE": "samp_scale", "LAT_SCALE": "lat_scale", "LONG_SCALE": "long_scale",
+            "HEIGHT_SCALE": "height_scale"}
+    out += [f"{v}:  {float(d[k])!r}" for k, v in keys.items()]
+    for key, name in (("LINE_NUM_COEFF", "line_num_coeff"), ("LINE_DEN_COEFF", "line_den_coeff"),
+                      ("SAMP_NUM_COEFF", "samp_num_coeff"), ("SAMP_DEN_COEFF", "samp_den_coeff")):
+        out += [f"{name}_{i:02d}:  {float(c)!r}" for i, c in enumerate(d[key])]
+    Path(path).write_text("\n".join(out) + "\n", encoding="ascii")
