@@ -14,6 +14,13 @@ warnings.filterwarnings("ignore", message=".*dubious year.*")
 warnings.filterwarnings("ignore", category=UserWarning, module="rasterio")
 
 
+def shared_data() -> Path:
+    """The project's shared test data (``../shared/data`` beside the clone; in this workplace
+    also ``/work/shared/data``)."""
+    here = Path(__file__).resolve().parents[2] / "shared" / "data"
+    return here if here.exists() else Path("/work/shared/data")
+
+
 @pytest.fixture(scope="session")
 def simulated(tmp_path_factory):
     """``simulated(sensor, seed, lines=..., samples=...)`` -> output folder (cached per args)."""

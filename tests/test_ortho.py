@@ -181,7 +181,9 @@ def test_simulated_ortho_matches_texture(simulated, tmp_path, sensor):
 
 def test_geoid_converts_orthometric_dem(simulated, tmp_path):
     out = simulated("zy3-nadir", seed=4, lines=128, samples=128)
-    geoid = "/work/shared/data/dem/egm96_15.gtx"
+    from conftest import shared_data
+
+    geoid = shared_data() / "dem" / "egm96_15.gtx"
     from orthorect.dem import Grid
 
     g = Grid.open(geoid)

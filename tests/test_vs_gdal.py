@@ -52,14 +52,12 @@ def test_ventoux_real_crop_agrees_with_gdalwarp(tmp_path):
     SRTM + EGM96 summed on the SRTM grid, and we are given SRTM and the geoid grid separately
     (bilinear geoid at the point): the two differ by the geoid's curvature within a 3" cell,
     sub-millimetre."""
-    from pathlib import Path
+    from conftest import shared_data
 
     from orthorect.dem import Dem, Grid
     from orthorect.rpc.read import read_rpc
 
-    data = Path(__file__).resolve().parents[2] / "shared" / "data"
-    if not data.exists():
-        data = Path("/work/shared/data")
+    data = shared_data()
     rpc = read_rpc(data / "ventoux" / "RPC_PHR1B_P_201308051042194_SEN_690908101-001.XML")
     with rasterio.open(data / "ventoux" / "left_image.tif") as ds:
         t = ds.transform
