@@ -532,22 +532,9 @@ def error_text(exc: BaseException) -> str:
 
 
 def _quiet_warnings() -> None:
-    import warnings
+    from ._warnings import quiet_warnings
 
-    warnings.filterwarnings("ignore", message=".*dubious year.*")
-    warnings.filterwarnings("ignore", category=UserWarning, module="erfa")
-    try:
-        import erfa
-
-        warnings.filterwarnings("ignore", category=erfa.ErfaWarning)
-    except (ImportError, AttributeError):  # pragma: no cover
-        pass
-    try:
-        from rasterio.errors import NotGeoreferencedWarning
-
-        warnings.filterwarnings("ignore", category=NotGeoreferencedWarning)
-    except ImportError:  # pragma: no cover
-        pass
+    quiet_warnings()
 
 
 def run_job(job: dict, progress=None) -> dict:

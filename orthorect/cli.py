@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import sys
-import warnings
 
 import click
 
@@ -32,19 +31,9 @@ class _Group(click.Group):
 @click.version_option(package_name="orthorect")
 def main() -> None:
     """Orthorectification of pushbroom satellite scenes (rigorous models, OpenCL kernels)."""
-    warnings.filterwarnings("ignore", category=UserWarning, module="erfa")
-    try:
-        import erfa
+    from ._warnings import quiet_warnings
 
-        warnings.filterwarnings("ignore", category=erfa.ErfaWarning)
-    except (ImportError, AttributeError):  # pragma: no cover
-        pass
-    try:
-        from rasterio.errors import NotGeoreferencedWarning
-
-        warnings.filterwarnings("ignore", category=NotGeoreferencedWarning)
-    except ImportError:  # pragma: no cover
-        pass
+    quiet_warnings()
 
 
 @main.command()

@@ -67,7 +67,7 @@ def _stats(e: np.ndarray) -> dict:
 def zy3_los(outdir: str | Path | None = None, size: int = 2048, seed: int = 0,
             image_sigma: float = 0.3, ground_sigma: float = 0.5) -> dict:
     """Run seed 000's experiment; returns the tables (and writes them under ``outdir``)."""
-    from ..simulate import SimulationOptions, simulate
+    from ..simulate import SimulationOptions, simulate, spread_order
 
     rng = np.random.default_rng(seed)
     results = {}
@@ -107,7 +107,7 @@ def zy3_los(outdir: str | Path | None = None, size: int = 2048, seed: int = 0,
             img = {s_: coords[s_][keep] for s_ in views}
             noisy = pts + rng.normal(0, ground_sigma, pts.shape)
             lon_g, lat_g, h_g = ecef_to_geodetic(noisy)
-            spread = _spread3(img["zy3-nadir"])
+            spread = spread_order(img["zy3-nadir"][:, 0], img["zy3-nadir"][:, 1], 3)[:3]
             role = np.array(["check"] * n_pts, dtype=object)
             role[spread] = "control"
             gsets = {}
@@ -133,29 +133,18 @@ def zy3_los(outdir: str | Path | None = None, size: int = 2048, seed: int = 0,
             results[setup.name] = row
     out = {"experiment": "zy3-los", "size": size, "seed": seed, "image_sigma_px": image_sigma,
            "ground_sigma_m": ground_sigma, "scenes": results, "paper": PAPER_ZY3}
-    if outdir is not None:
-        outdir = Path(outdir)
-        outdir.mkdir(parents=True, exist_ok=True)
-        (outdir / "zy3-los.json").write_text(json.dumps(out, indent=1) + "\n")
-        (outdir / "zy3-los.md").write_text(zy3_markdown(out))
+    _write(outdir, "zy3-los", out, zy3_markdown)
     return out
 
 
-def _spread3(xy: np.ndarray) -> list[int]:
-    """The three points of the largest triangle (well-spread control, as the paper's 3 GPS)."""
-    best, trio = -1.0, [0, 1, 2]
-    n = len(xy)
-    for a in range(n):
-        for b in range(a + 1, n):
-            u = xy[b] - xy[a]
-            v = xy[b + 1:] - xy[a]
-            if v.size == 0:
-                continue
-            area = np.abs(u[0] * v[:, 1] - u[1] * v[:, 0])
-            c = int(np.argmax(area))
-            if area[c] > best:
-                best, trio = float(area[c]), [a, b, b + 1 + c]
-    return trio
+def _write(outdir, name: str, result: dict, markdown) -> None:
+    """``<outdir>/<name>.json`` and ``.md`` (nothing when ``outdir`` is None)."""
+    if outdir is None:
+        return
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    (outdir / f"{name}.json").write_text(json.dumps(result, indent=1) + "\n")
+    (outdir / f"{name}.md").write_text(markdown(result))
 
 
 def zy3_markdown(r: dict) -> str:
@@ -296,11 +285,7 @@ def spot5_qde(outdir: str | Path | None = None, size: int | None = None, seed: i
            "image_sigma_px": image_sigma, "ground_sigma_m": ground_sigma, "rows": rows,
            "paper_check_plan_z": {str(k): v for k, v in PAPER_SPOT5_CHECK.items()}}
     out = json.loads(json.dumps(out))
-    if outdir is not None:
-        outdir = Path(outdir)
-        outdir.mkdir(parents=True, exist_ok=True)
-        (outdir / "spot5-qde.json").write_text(json.dumps(out, indent=1) + "\n")
-        (outdir / "spot5-qde.md").write_text(spot5_markdown(out))
+    _write(outdir, "spot5-qde", out, spot5_markdown)
     return out
 
 
