@@ -1,0 +1,7 @@
+"""Readers of vendor product metadata into the engine's scene model (``orthorect-scene/1``)."""
+
+from __future__ import annotations
+
+from .zy3 import read_zy3
+
+__all__ = ["read_zy3"]
