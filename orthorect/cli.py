@@ -420,6 +420,25 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
                f"-> {out}")
 
 
+@main.command("import")
+@click.argument("kind", type=click.Choice(["zy3"]))
+@click.argument("path", type=click.Path(exists=True))
+@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
+              help="The scene model to write (orthorect-scene/1 JSON).")
+def import_(kind: str, path: str, out: str) -> None:
+    """Read a vendor product's metadata into an orthorect-scene/1 model.
+
+    \b
+    zy3  a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr and NAD.txt
+    """
+    from .readers.zy3 import read_zy3
+    from .scene import save
+
+    scene = read_zy3(path)
+    save(scene, out)
+    click.echo(f"{kind}: {scene.lines} lines x {scene.samples} samples -> {out}")
+
+
 try:  # the batch command lives with its engine (orthorect/batch.py)
     from .batch import batch as _batch_command
 

@@ -149,3 +149,19 @@ def test_missing_file(tmp_path):
     (tmp_path / "NAD.cbr").unlink()
     with pytest.raises(SceneError, match=r"no look angle \(\.cbr\) file"):
         read_zy3(tmp_path)
+
+
+def test_import_command(tmp_path):
+    from click.testing import CliRunner
+
+    from orthorect.cli import main
+    from orthorect.scene import load
+
+    data = Path(__file__).resolve().parents[2] / "shared" / "data"
+    if not data.exists():
+        data = Path("/work/shared/data")
+    out = tmp_path / "zy3.json"
+    res = CliRunner().invoke(main, ["import", "zy3", str(data / "zy3"), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    sc = load(out)
+    assert (sc.lines, sc.samples) == (5378, 8192)
