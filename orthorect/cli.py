@@ -421,7 +421,7 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
 
 
 @main.command("import")
-@click.argument("kind", type=click.Choice(["zy3"]))
+@click.argument("kind", type=click.Choice(["zy3", "pleiades"]))
 @click.argument("path", type=click.Path(exists=True))
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
               help="The scene model to write (orthorect-scene/1 JSON).")
@@ -429,12 +429,13 @@ def import_(kind: str, path: str, out: str) -> None:
     """Read a vendor product's metadata into an orthorect-scene/1 model.
 
     \b
-    zy3  a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr and NAD.txt
+    zy3       a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr and NAD.txt
+    pleiades  a DIMAP v1.4 PHRDIMAP_*.XML (physical model)
     """
-    from .readers.zy3 import read_zy3
+    from .readers import read_dimap_physical, read_zy3
     from .scene import save
 
-    scene = read_zy3(path)
+    scene = read_zy3(path) if kind == "zy3" else read_dimap_physical(path)
     save(scene, out)
     click.echo(f"{kind}: {scene.lines} lines x {scene.samples} samples -> {out}")
 

@@ -1,0 +1,271 @@
+"""Pléiades DIMAP v1.4 physical model (``PHRDIMAP_*.XML``) → :class:`~orthorect.scene.SceneModel`.
+
+What is read (``PHR_Dimap_Document``):
+
+* ``Raster_Dimensions/NROWS``, ``NCOLS``: the image size;
+* ``Geometric_Data/Sensor_Model_Characteristics``:
+
+  - ``UTC_Sensor_Model_Range/START``: the time of the first line, ``SENSOR_LINE_PERIOD`` (ms);
+  - ``Sensor_Ephemeris/Point_List/Point``: ``LOCATION_VALUES`` (m), ``VELOCITY_VALUES`` (m/s),
+    ``UTC_TIME`` -- ECEF (ITRF / WGS84) positions of the projection centre;
+  - ``Sensor_Attitudes/Polynomial_Models/Q0..Q3`` (``DEGREE``, ``COEFFICIENTS``), ``OFFSET``,
+    ``SCALE``: ``q_k(t) = sum c_i ((t - OFFSET) / SCALE)^i`` with ``t`` the UTC seconds of the
+    day, ``Q0`` the scalar, ``v_ECEF = R(q) v_sensor``;
+  - ``Sensor_Viewing_Model/Viewing_Directions/PsiX_Model``, ``PsiY_Model``: polynomials of the
+    column.
+
+Conventions (they reproduce the CNES direct-location grid of the scene,
+``grids/P1BP--2018122638935449CP/GRID_*.tif``, to a fraction of a millimetre -- see
+``tests/test_pleiades.py``):
+
+* our 0-based pixel-centre line ``l`` is at ``t(l) = START + l * SENSOR_LINE_PERIOD``
+  (the grid's 0.5-based row ``row`` is ``l + 0.5``);
+* the look direction of our 0-based sample ``s`` in the sensor frame is
+  ``(psi_Y(s), -psi_X(s), 1)`` with the polynomial values used directly (not their tangents):
+  the scene's ``look_vectors`` form, camera frame = sensor frame, mounting identity;
+* the attitude polynomials are sampled every ``SCALE / 1000`` s over their whole domain
+  ``OFFSET ± SCALE`` and interpolated by 8-point Lagrange (frame ``ITRF``, no Earth
+  orientation needed); the ephemeris points by 8-point Lagrange (frame ``ITRF``);
+* no light-time or aberration correction.
+
+The XML is parsed with :mod:`defusedxml` (no DTD, entity or external reference accepted).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from datetime import datetime, timedelta
+from pathlib import Path
+from xml.etree.ElementTree import Element, ParseError
+
+import numpy as np
+from defusedxml import DefusedXmlException
+from defusedxml import ElementTree as SafeET
+
+from ..errors import SceneError
+from ..scene import (
+    Attitude,
+    EarthOrientation,
+    Ephemeris,
+    Interpolation,
+    LineTime,
+    LookAngles,
+    Mounting,
+    SceneModel,
+)
+
+_XML_MAX_BYTES = 64 * 1024 * 1024
+ATTITUDE_SAMPLES = 2001  # samples of the attitude polynomials over OFFSET ± SCALE
+_TIME = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2}(?:\.\d*)?)Z?\s*$")
+
+__all__ = ["read_dimap_physical", "ATTITUDE_SAMPLES"]
+
+
+def _fail(path: Path, where: str, message: str) -> SceneError:
+    return SceneError(f"{path}: {where}: {message}")
+
+
+def _local(tag: object) -> str:
+    return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
+
+
+def _parse(path: Path) -> Element:
+    try:
+        size = path.stat().st_size
+        if size > _XML_MAX_BYTES:
+            raise SceneError(f"{path}: {size} bytes is too large for a DIMAP file")
+        data = path.read_bytes()
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return SafeET.fromstring(data, forbid_dtd=True, forbid_entities=True,
+                                 forbid_external=True)
+    except DefusedXmlException as exc:
+        raise SceneError(f"{path}: refused unsafe XML ({type(exc).__name__}: DTDs, entity "
+                         f"declarations and external references are not accepted)") from None
+    except ParseError as exc:
+        raise SceneError(f"{path}: not well-formed XML ({exc})") from None
+
+
+def _child(node: Element, name: str) -> Element | None:
+    for c in node:
+        if _local(c.tag) == name:
+            return c
+    return None
+
+
+def _children(node: Element, name: str) -> list[Element]:
+    return [c for c in node if _local(c.tag) == name]
+
+
+def _need(path: Path, node: Element, where: str, *names: str) -> Element:
+    """The element reached from ``node`` through the child tags ``names``."""
+    for name in names:
+        nxt = _child(node, name)
+        if nxt is None:
+            raise _fail(path, where, f"missing <{name}>")
+        where = f"{where}/{name}"
+        node = nxt
+    return node
+
+
+def _text(path: Path, node: Element, where: str, *names: str) -> tuple[str, str]:
+    el = _need(path, node, where, *names)
+    where = "/".join((where,) + names)
+    return (el.text or "").strip(), where
+
+
+def _numbers(path: Path, text: str, where: str, n: int | None = None) -> np.ndarray:
+    parts = text.split()
+    try:
+        vals = np.array([float(x) for x in parts], dtype=np.float64)
+    except ValueError:
+        raise _fail(path, where, f"not a list of numbers: {text[:80]!r}") from None
+    if vals.size == 0:
+        raise _fail(path, where, "empty")
+    if n is not None and vals.size != n:
+        raise _fail(path, where, f"{vals.size} numbers, expected {n}")
+    if not np.all(np.isfinite(vals)):
+        raise _fail(path, where, f"not finite: {text[:80]!r}")
+    return vals
+
+
+def _number(path: Path, node: Element, where: str, *names: str) -> float:
+    text, where = _text(path, node, where, *names)
+    return float(_numbers(path, text, where, 1)[0])
+
+
+def _utc(path: Path, text: str, where: str) -> datetime:
+    """``2018-12-26T10:48:55.4490000Z`` to the microsecond (further digits are rounded)."""
+    m = _TIME.match(text)
+    if not m:
+        raise _fail(path, where, f"not a UTC date and time: {text!r}")
+    y, mo, d, hh, mi = (int(g) for g in m.groups()[:5])
+    try:
+        day = datetime(y, mo, d, hh, mi)
+    except ValueError:
+        raise _fail(path, where, f"not a valid date and time: {text!r}") from None
+    return day + timedelta(microseconds=round(float(m.group(6)) * 1e6))
+
+
+def _seconds(t: datetime, origin: datetime) -> float:
+    return (t - origin) / timedelta(microseconds=1) * 1e-6
+
+
+def _polynomial(path: Path, node: Element, where: str) -> np.ndarray:
+    """``<DEGREE>`` + ``<COEFFICIENTS>`` (constant first)."""
+    deg = _number(path, node, where, "DEGREE")
+    if deg != int(deg) or deg < 0:
+        raise _fail(path, f"{where}/DEGREE", f"not a degree: {deg!r}")
+    text, w = _text(path, node, where, "COEFFICIENTS")
+    return _numbers(path, text, w, int(deg) + 1)
+
+
+def _polyval(c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return np.polynomial.polynomial.polyval(x, c)
+
+
+def read_dimap_physical(path: str | os.PathLike) -> SceneModel:
+    """The scene model of a Pléiades DIMAP v1.4 ``PHRDIMAP_*.XML`` (see the module docstring)."""
+    path = Path(path)
+    root = _parse(path)
+    if _local(root.tag) != "PHR_Dimap_Document":
+        raise _fail(path, _local(root.tag) or "root", "not a Pléiades DIMAP v1 document "
+                    "(root element is not <PHR_Dimap_Document>)")
+    r = "PHR_Dimap_Document"
+    lines = _number(path, root, r, "Raster_Dimensions", "NROWS")
+    samples = _number(path, root, r, "Raster_Dimensions", "NCOLS")
+    for name, v in (("NROWS", lines), ("NCOLS", samples)):
+        if v != int(v) or v < 2:
+            raise _fail(path, f"{r}/Raster_Dimensions/{name}", f"not an image size: {v!r}")
+    lines, samples = int(lines), int(samples)
+
+    w = f"{r}/Geometric_Data/Sensor_Model_Characteristics"
+    smc = _need(path, root, r, "Geometric_Data", "Sensor_Model_Characteristics")
+    start_text, sw = _text(path, smc, w, "UTC_Sensor_Model_Range", "START")
+    start = _utc(path, start_text, sw)
+    period_ms = _number(path, smc, w, "SENSOR_LINE_PERIOD")
+    if not period_ms > 0:
+        raise _fail(path, f"{w}/SENSOR_LINE_PERIOD", f"not a positive period: {period_ms!r}")
+    epoch = start.replace(microsecond=0)
+    day = start.replace(hour=0, minute=0, second=0, microsecond=0)
+
+    # -- ephemeris ------------------------------------------------------------------------
+    ew = f"{w}/Sensor_Ephemeris/Point_List"
+    points = _children(_need(path, smc, w, "Sensor_Ephemeris", "Point_List"), "Point")
+    if len(points) < 8:
+        raise _fail(path, ew, f"{len(points)} <Point>, at least 8 needed (8-point Lagrange)")
+    eph_t = np.empty(len(points))
+    pos = np.empty((len(points), 3))
+    vel = np.empty((len(points), 3))
+    for k, pt in enumerate(points):
+        pw = f"{ew}/Point[{k + 1}]"
+        text, tw = _text(path, pt, pw, "UTC_TIME")
+        eph_t[k] = _seconds(_utc(path, text, tw), epoch)
+        pos[k] = _numbers(path, *_text(path, pt, pw, "LOCATION_VALUES"), 3)
+        vel[k] = _numbers(path, *_text(path, pt, pw, "VELOCITY_VALUES"), 3)
+    bad = np.flatnonzero(~(np.diff(eph_t) > 0))
+    if bad.size:
+        raise _fail(path, f"{ew}/Point[{int(bad[0]) + 2}]/UTC_TIME", "times not increasing")
+
+    # -- attitude: the polynomials sampled densely ----------------------------------------
+    aw = f"{w}/Sensor_Attitudes"
+    att = _need(path, smc, w, "Sensor_Attitudes")
+    offset = _number(path, att, aw, "OFFSET")
+    scale = _number(path, att, aw, "SCALE")
+    if not scale > 0:
+        raise _fail(path, f"{aw}/SCALE", f"not a positive scale: {scale!r}")
+    models = _need(path, att, aw, "Polynomial_Models")
+    coeffs = [_polynomial(path, _need(path, models, f"{aw}/Polynomial_Models", f"Q{i}"),
+                          f"{aw}/Polynomial_Models/Q{i}") for i in range(4)]
+    x = np.linspace(-1.0, 1.0, ATTITUDE_SAMPLES)
+    quats = np.stack([_polyval(c, x) for c in coeffs], axis=1)
+    norms = np.linalg.norm(quats, axis=1)
+    if np.any(np.abs(norms - 1.0) > 1e-2):
+        i = int(np.argmax(np.abs(norms - 1.0)))
+        raise _fail(path, f"{aw}/Polynomial_Models", f"not a unit quaternion at normalised time "
+                    f"{x[i]:.4f} (norm {norms[i]:.6g})")
+    quats /= norms[:, None]
+    for i in range(1, len(quats)):
+        if np.dot(quats[i], quats[i - 1]) < 0:
+            quats[i] = -quats[i]
+    att_t = offset + scale * x - _seconds(epoch, day)
+
+    # -- line time and coverage -------------------------------------------------------------
+    t0 = _seconds(start, epoch)
+    period = period_ms * 1e-3
+    t_last = t0 + (lines - 1) * period
+    for what, tt in (("attitude", att_t), ("ephemeris", eph_t)):
+        if t0 < tt[0] or t_last > tt[-1]:
+            raise _fail(path, w, f"the {what} covers {tt[0]:.6f} .. {tt[-1]:.6f} s after "
+                        f"{epoch.isoformat()}Z, the image lines {t0:.6f} .. {t_last:.6f} s")
+
+    # -- viewing directions -----------------------------------------------------------------
+    vw = f"{w}/Sensor_Viewing_Model/Viewing_Directions"
+    vd = _need(path, smc, w, "Sensor_Viewing_Model", "Viewing_Directions")
+    cx = _polynomial(path, _need(path, vd, vw, "PsiX_Model"), f"{vw}/PsiX_Model")
+    cy = _polynomial(path, _need(path, vd, vw, "PsiY_Model"), f"{vw}/PsiY_Model")
+    s = np.arange(samples, dtype=np.float64)
+    psi_x, psi_y = _polyval(cx, s), _polyval(cy, s)
+    if np.max(np.abs(psi_x)) >= math.pi / 2 or np.max(np.abs(psi_y)) >= math.pi / 2:
+        raise _fail(path, vw, "|psi| >= pi/2 rad")
+    vectors = np.stack([psi_y, -psi_x, np.ones(samples)], axis=1)
+
+    return SceneModel(
+        lines=lines,
+        samples=samples,
+        epoch=epoch.strftime("%Y-%m-%dT%H:%M:%S.%fZ"),
+        line_time=LineTime(reference_line=0.0, reference_time=t0, line_period=period),
+        look_angles=LookAngles("look_vectors", vectors=vectors),
+        attitude=Attitude("ITRF", att_t, quats, Interpolation("lagrange", 8)),
+        ephemeris=Ephemeris("ITRF", eph_t, pos, vel, Interpolation("lagrange", 8)),
+        mounting=Mounting(0.0, 0.0, 0.0),
+        earth_orientation=EarthOrientation("fixed"),
+        sensor="PHR-PA",
+        extra={"reader": "orthorect.readers.pleiades", "format": "DIMAP v1.4 physical model",
+               "psi_x_coefficients": cx.tolist(), "psi_y_coefficients": cy.tolist(),
+               "attitude_offset_s_of_day": offset, "attitude_scale_s": scale},
+        source=str(path),
+    )
