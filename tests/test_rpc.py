@@ -143,3 +143,16 @@ def test_bias_compensation_shift_and_affine():
     assert d["LINE_OFF"] == pytest.approx(5000.0, abs=0.2)
     with pytest.raises(RpcError, match="affine bias compensation cannot be written"):
         fit_bias(biased, g, "affine").as_dict()
+
+
+def test_fit_on_the_real_pleiades_model():
+    """Issue target: <= 1e-3 px on the Pléiades scene (published fits reach 2e-4 px)."""
+    from conftest import shared_data
+
+    from orthorect.readers import read_dimap_physical
+
+    sc = read_dimap_physical(shared_data() / "pleiades" /
+                             "PHRDIMAP_P1BP--2018122638935449CP.XML")
+    _, rep = fit_rpc(SensorModel(sc), -30.0, 4900.0)
+    print(rep)
+    assert rep["fit"]["max_px"] < 1e-3 and rep["check"]["max_px"] < 1e-3
