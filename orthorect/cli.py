@@ -421,7 +421,7 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
 
 
 @main.command("import")
-@click.argument("kind", type=click.Choice(["zy3", "pleiades"]))
+@click.argument("kind", type=click.Choice(["zy3", "pleiades", "spot5-geom"]))
 @click.argument("path", type=click.Path(exists=True))
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
               help="The scene model to write (orthorect-scene/1 JSON).")
@@ -431,11 +431,13 @@ def import_(kind: str, path: str, out: str) -> None:
     \b
     zy3       a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr and NAD.txt
     pleiades  a DIMAP v1.4 PHRDIMAP_*.XML (physical model)
+    spot5-geom  an OSSIM keyword list of a SPOT-5 scene (ossimSpot5Model)
     """
-    from .readers import read_dimap_physical, read_zy3
+    from .readers import read_dimap_physical, read_spot5_geom, read_zy3
     from .scene import save
 
-    scene = read_zy3(path) if kind == "zy3" else read_dimap_physical(path)
+    readers = {"zy3": read_zy3, "pleiades": read_dimap_physical, "spot5-geom": read_spot5_geom}
+    scene = readers[kind](path)
     save(scene, out)
     click.echo(f"{kind}: {scene.lines} lines x {scene.samples} samples -> {out}")
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .pleiades import read_dimap_physical
+from .spot5 import read_spot5_geom
 from .zy3 import read_zy3
 
-__all__ = ["read_dimap_physical", "read_zy3"]
+__all__ = ["read_dimap_physical", "read_spot5_geom", "read_zy3"]
