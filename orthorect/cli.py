@@ -110,9 +110,10 @@ def info(model: str, height: float, as_json: bool) -> None:
 @click.option("--dem", type=click.Path(exists=True, dir_okay=False), default=None,
               help="Intersect with this DEM (ellipsoidal heights unless --geoid).")
 @click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="Geoid grid (.gtx or GeoTIFF): DEM heights are orthometric.")
+              help="Geoid grid (.gtx or GeoTIFF): heights (CSV in and out, --height, the DEM) "
+                   "are orthometric.")
 @click.option("--height", type=float, default=None,
-              help="Locate every point at this ellipsoidal height (m).")
+              help="Locate every point at this height (m; ellipsoidal unless --geoid).")
 @click.option("--corners", is_flag=True,
               help="Locate the four corner pixel centres and the centre (no --in needed).")
 @click.option("--rpc", "use_rpc", is_flag=True,
@@ -137,8 +138,6 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
 
     if dem and height is not None:
         raise click.UsageError("give either --dem or --height, not both")
-    if geoid and not dem:
-        raise click.UsageError("--geoid needs --dem")
     if use_rpc:
         from .locate_csv import RpcLocator
         from .rpc.read import read_rpc
@@ -165,7 +164,12 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
             text, source = fh.read(), inp
     table = read_table(text, source)
     d = Dem.open(dem, geoid) if dem else None
-    empty = locate_table(m, table, to, height=height, dem=d)
+    g = None
+    if geoid:
+        from .dem import Grid
+
+        g = Grid.open(geoid)
+    empty = locate_table(m, table, to, height=height, dem=d, geoid=g)
     result = "".join(write_table(table))
     if out == "-":
         click.echo(result, nl=False)
@@ -421,25 +425,47 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
 
 
 @main.command("import")
-@click.argument("kind", type=click.Choice(["zy3", "pleiades", "spot5-geom"]))
-@click.argument("path", type=click.Path(exists=True))
-@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
+@click.argument("product", type=click.Path(exists=True))
+@click.option("-o", "--out", "out", required=True, type=click.Path(dir_okay=False),
               help="The scene model to write (orthorect-scene/1 JSON).")
-def import_(kind: str, path: str, out: str) -> None:
+@click.option("--format", "fmt", default="auto", show_default=True,
+              type=click.Choice(["auto", "zy3", "pleiades", "spot5-geom"]),
+              help="Force the product format instead of detecting it from the files.")
+def import_(product: str, out: str, fmt: str) -> None:
     """Read a vendor product's metadata into an orthorect-scene/1 model.
 
     \b
-    zy3       a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr and NAD.txt
-    pleiades  a DIMAP v1.4 PHRDIMAP_*.XML (physical model)
+    zy3         a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr, NAD.txt
+    pleiades    a DIMAP v1.4 PHRDIMAP_*.XML (physical model)
     spot5-geom  an OSSIM keyword list of a SPOT-5 scene (ossimSpot5Model)
     """
     from .readers import read_dimap_physical, read_spot5_geom, read_zy3
     from .scene import save
 
+    kind = fmt if fmt != "auto" else detect_product(product)
     readers = {"zy3": read_zy3, "pleiades": read_dimap_physical, "spot5-geom": read_spot5_geom}
-    scene = readers[kind](path)
+    scene = readers[kind](product)
     save(scene, out)
     click.echo(f"{kind}: {scene.lines} lines x {scene.samples} samples -> {out}")
+
+
+def detect_product(path: str) -> str:
+    """The product format of a file or folder, from its content."""
+    from pathlib import Path
+
+    p = Path(path)
+    if p.is_dir():
+        if list(p.glob("*_att.txt")) and list(p.glob("*.cbr")):
+            return "zy3"
+        raise click.UsageError(f"{p}: a folder, but not a ZY-3 product (no *_att.txt / *.cbr); "
+                               "use --format")
+    text = p.read_bytes()[:1 << 20].decode("utf-8", "replace")
+    if "PHR_Dimap_Document" in text[:4096]:
+        return "pleiades"
+    if "ossimSpot5Model" in text:
+        return "spot5-geom"
+    raise click.UsageError(f"{p}: unrecognised product (ZY-3 folder, Pléiades DIMAP v1.4, "
+                           "SPOT-5 OSSIM geom); use --format")
 
 
 try:  # the batch command lives with its engine (orthorect/batch.py)

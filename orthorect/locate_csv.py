@@ -155,24 +155,47 @@ class RpcLocator:
 
 
 def locate_table(model, table: Table, to: str, height: float | None = None,
-                 dem: Dem | None = None) -> int:
+                 dem: Dem | None = None, geoid=None) -> int:
     """Fill the output columns of ``table`` in place; returns the number of points left empty.
 
-    ``model``: a SensorModel, or an :class:`RpcLocator`.
+    ``model``: a SensorModel, or an :class:`RpcLocator`. ``geoid``: an
+    :class:`orthorect.dem.Grid` of undulations: heights in the table (in and out) are then
+    orthometric, ``h_ellipsoidal = H + N(lon, lat)`` (N bilinear in the geoid grid); at a given
+    height the point's own N is found by iterating (N varies by millimetres over the first
+    guess's error).
     """
     rpc = isinstance(model, RpcLocator)
+
+    def ground(line, sample, h):
+        return (model.to_ground(line, sample, h, dem) if rpc
+                else to_ground(model, line, sample, h, dem))
+
+    def undulation(lon, lat):
+        n = geoid.sample(lon, lat)
+        return np.where(np.isfinite(n), n, 0.0)
+
     if to == "ground":
         line, sample = table.column("line"), table.column("sample")
         h = None
         if dem is None:
             h = np.full(line.shape, height) if height is not None else table.column("height")
-        lon, lat, hh, ok = (model.to_ground(line, sample, h, dem) if rpc
-                            else to_ground(model, line, sample, h, dem))
+        if geoid is not None and h is not None:
+            n = np.zeros_like(h)
+            for _ in range(4):
+                lon, lat, hh, ok = ground(line, sample, h + n)
+                n = undulation(np.where(ok, lon, 0.0), np.where(ok, lat, 0.0))
+            lon, lat, hh, ok = ground(line, sample, h + n)
+        else:
+            lon, lat, hh, ok = ground(line, sample, h)
+        if geoid is not None:
+            hh = hh - undulation(np.where(ok, lon, 0.0), np.where(ok, lat, 0.0))
         table.set("lon", _fmt(lon, ok, 11))
         table.set("lat", _fmt(lat, ok, 11))
         table.set("height", _fmt(hh, ok, 4))
     else:
         lon, lat, h = table.column("lon"), table.column("lat"), table.column("height")
+        if geoid is not None:
+            h = h + geoid.sample(lon, lat)
         line, sample, ok = model.to_image(lon, lat, h) if rpc else to_image(model, lon, lat, h)
         table.set("line", _fmt(line, ok, 9))
         table.set("sample", _fmt(sample, ok, 9))

@@ -135,3 +135,47 @@ def test_ortho_bad_co_is_a_usage_error(tmp_path, simulated):
                                     str(out / "truth.json"), "--dem", str(out / "dem.tif"),
                                     "--out", str(tmp_path / "o.tif"), "--co", "COMPRESS"])
     assert res.exit_code == 2 and "KEY=VALUE" in res.output
+
+
+def test_import_detects_each_product(tmp_path):
+    from conftest import shared_data
+
+    d = shared_data()
+    for path, kind in ((d / "zy3", "zy3"),
+                       (d / "pleiades" / "PHRDIMAP_P1BP--2018122638935449CP.XML", "pleiades"),
+                       (d / "spot5" / "spot5-1.geom", "spot5-geom")):
+        res = _run("import", path, "-o", tmp_path / f"{kind}.json")
+        assert res.exit_code == 0 and res.output.startswith(kind), res.output
+    res = CliRunner().invoke(main, ["import", str(d / "dem" / "egm96_15.gtx"), "-o",
+                                    str(tmp_path / "x.json")])
+    assert res.exit_code == 2 and "unrecognised product" in res.output
+
+
+def test_locate_with_orthometric_heights(tmp_path):
+    """--geoid: heights in and out are orthometric, h = H + N(lon, lat), N bilinear."""
+    from conftest import shared_data
+
+    from orthorect.dem import Grid
+
+    d = shared_data()
+    model = tmp_path / "phr.json"
+    _run("import", d / "pleiades" / "PHRDIMAP_P1BP--2018122638935449CP.XML", "-o", model)
+    gtx = d / "dem" / "egm96_15.gtx"
+    res = _run("locate", model, "--to", "ground", "--in", "-", "--geoid", gtx,
+               input="line,sample,height\n1000.5,2000.25,150\n30000,35000,800\n")
+    rows = _read(res.output)
+    g = Grid.open(gtx)
+    for r, h_in in zip(rows, (150.0, 800.0), strict=True):
+        assert float(r["height"]) == h_in  # reported orthometric, as given
+        lon, lat = float(r["lon"]), float(r["lat"])
+        n = float(g.sample(np.array([lon]), np.array([lat]))[0])
+        # the same point located at the ellipsoidal height H + N without --geoid
+        res2 = _run("locate", model, "--to", "ground", "--in", "-", "--height", h_in + n,
+                    input=f"line,sample\n{r['line']},{r['sample']}\n")
+        r2 = _read(res2.output)[0]
+        assert abs(float(r2["lon"]) - lon) < 1e-9 and abs(float(r2["lat"]) - lat) < 1e-9
+    back = _run("locate", model, "--to", "image", "--in", "-", "--geoid", gtx,
+                input="lon,lat,height\n" + "".join(f"{r['lon']},{r['lat']},{r['height']}\n"
+                                                   for r in rows))
+    b = _read(back.output)
+    assert abs(float(b[0]["line"]) - 1000.5) < 1e-4 and abs(float(b[1]["sample"]) - 35000) < 1e-4

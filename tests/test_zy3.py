@@ -161,7 +161,7 @@ def test_import_command(tmp_path):
     if not data.exists():
         data = Path("/work/shared/data")
     out = tmp_path / "zy3.json"
-    res = CliRunner().invoke(main, ["import", "zy3", str(data / "zy3"), "--out", str(out)])
+    res = CliRunner().invoke(main, ["import", str(data / "zy3"), "-o", str(out)])
     assert res.exit_code == 0, res.output
     sc = load(out)
     assert (sc.lines, sc.samples) == (5378, 8192)
