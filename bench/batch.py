@@ -9,6 +9,8 @@ mode, bilinear). Every variant is timed end to end from a fresh process, as a us
 - ``workers-1``, ``workers-2``: ``--workers N`` (LocalCluster, N processes, 1 thread each, PoCL's
   default thread count in each), cluster start-up included;
 - ``workers-2-pocl-1``: ``--workers 2 --pocl-threads 1`` (one PoCL thread per process);
+- ``workers-2-split``: ``--workers 2 --split-mpx 0``: every scene split into tile tasks spread
+  over both workers, the client assembling each output (``--sizes 10000``: one large scene);
 - ``shell-loop``: ``for s in ...; do orthorect ortho ...; done`` (a process, the imports and the
   OpenCL context + program build per scene).
 
@@ -36,6 +38,8 @@ VARIANTS = {
     "workers-1": ["--workers", "1"],
     "workers-2": ["--workers", "2"],
     "workers-2-pocl-1": ["--workers", "2", "--pocl-threads", "1"],
+    # every scene as tile tasks (~4 Mpx each) assembled by one writer in the client
+    "workers-2-split": ["--workers", "2", "--split-mpx", "0"],
 }
 DEFAULT_SIZES = "2048,2560,3072,3584,4096,4608,5120,6144"
 

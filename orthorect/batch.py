@@ -95,6 +95,7 @@ import json
 import os
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -537,52 +538,177 @@ def _quiet_warnings() -> None:
     quiet_warnings()
 
 
+def _new_result(job: dict) -> dict:
+    return {"id": job["id"], "where": job["where"], "image": job["image"], "out": job["out"],
+            "status": "failed", "error": None, "seconds": None, "mpx_per_s": None,
+            "width": None, "height": None, "grid_error_max_px": None, "grid_error_rms_px": None,
+            "pid": os.getpid(), "host": os.uname().nodename, "tile_tasks": None}
+
+
+def _begin(job: dict) -> str:
+    """Before a job writes: no sidecar (not complete until it says so), no stale parts; the
+    inputs' fingerprint."""
+    out = Path(job["out"])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    side = sidecar_path(out)
+    if side.exists():
+        side.unlink()
+    _remove_stale_parts(out)
+    return fingerprint(job)
+
+
+def _job_model(job: dict):
+    if job["rpc"] is not None:
+        from .rpc.read import read_rpc  # lazily: the RPC readers are optional
+
+        return read_rpc(job["image"] if job["rpc"] == "@image" else job["rpc"])
+    return job["model"]
+
+
+def sha256_file(path: str | os.PathLike) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(8 << 20):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _complete(job: dict, rep: dict, fp: str, res: dict) -> None:
+    """The output is written: record it in the sidecar (size, mtime, shape, SHA-256)."""
+    import rasterio
+
+    from .rasterio_io import atomic_path
+
+    out = Path(job["out"])
+    st = out.stat()
+    with rasterio.open(out) as ds:
+        shape = [ds.count, ds.height, ds.width]
+    summary = {k: v for k, v in rep.items() if k != "tile_reports"}
+    doc = {"format": SIDECAR_FORMAT, "fingerprint": fp, "job": job,
+           "output": {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "shape": shape,
+                      "sha256": sha256_file(out)},
+           "report": summary}
+    with atomic_path(sidecar_path(out)) as tmp:
+        tmp.write_text(json.dumps(doc, indent=1, default=str) + "\n", encoding="utf-8")
+    res.update(status="ok", seconds=rep["seconds"], mpx_per_s=rep["mpx_per_s"],
+               width=rep["width"], height=rep["height"],
+               grid_error_max_px=rep["grid_error_max_px"],
+               grid_error_rms_px=rep["grid_error_rms_px"])
+
+
 def run_job(job: dict, progress=None) -> dict:
     """Run one job; never raises for the job's own errors (they go into the result)."""
     t0 = time.perf_counter()
-    res = {"id": job["id"], "where": job["where"], "image": job["image"], "out": job["out"],
-           "status": "failed", "error": None, "seconds": None, "mpx_per_s": None,
-           "width": None, "height": None, "grid_error_max_px": None, "grid_error_rms_px": None,
-           "pid": os.getpid(), "host": os.uname().nodename}
-    out = Path(job["out"])
+    res = _new_result(job)
     _quiet_warnings()
     try:
         from .engine.ortho import orthorectify
-        from .rasterio_io import atomic_path
 
-        out.parent.mkdir(parents=True, exist_ok=True)
-        side = sidecar_path(out)
-        if side.exists():
-            side.unlink()  # the output is not known complete until this job says so
-        _remove_stale_parts(out)
-        fp = fingerprint(job)
-        model = job["model"]
-        if job["rpc"] is not None:
-            from .rpc.read import read_rpc  # lazily: the RPC readers are optional
-
-            model = read_rpc(job["image"] if job["rpc"] == "@image" else job["rpc"])
+        fp = _begin(job)
         cb = _kill_hook(job["out"]) or progress
-        rep = orthorectify(job["image"], model, job["dem"], out, ortho_options(job["options"]),
-                           geoid=job["geoid"], progress=cb)
-        st = out.stat()
-        import rasterio
-
-        with rasterio.open(out) as ds:
-            shape = [ds.count, ds.height, ds.width]
-        summary = {k: v for k, v in rep.items() if k != "tile_reports"}
-        doc = {"format": SIDECAR_FORMAT, "fingerprint": fp, "job": job,
-               "output": {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "shape": shape},
-               "report": summary}
-        with atomic_path(side) as tmp:
-            tmp.write_text(json.dumps(doc, indent=1, default=str) + "\n", encoding="utf-8")
-        res.update(status="ok", seconds=rep["seconds"], mpx_per_s=rep["mpx_per_s"],
-                   width=rep["width"], height=rep["height"],
-                   grid_error_max_px=rep["grid_error_max_px"],
-                   grid_error_rms_px=rep["grid_error_rms_px"])
+        rep = orthorectify(job["image"], _job_model(job), job["dem"], job["out"],
+                           ortho_options(job["options"]), geoid=job["geoid"], progress=cb)
+        _complete(job, rep, fp, res)
     except Exception as exc:  # noqa: BLE001 - a job's failure is its result
         res["error"] = error_text(exc)
     res["wall_seconds"] = time.perf_counter() - t0
     return res
+
+
+# ---------------------------------------------------------------- one scene as tile tasks
+
+def _scene_key(job: dict) -> str:
+    """A prepared scene's identity in a worker: inputs (with their size and mtime) + options."""
+    ids = {}
+    for k in ("image", "model", "rpc", "dem", "geoid"):
+        v = job[k]
+        if v is not None and v != "@image" and os.path.exists(v):
+            st = os.stat(v)
+            v = [v, st.st_size, st.st_mtime_ns]
+        ids[k] = v
+    return json.dumps({"inputs": ids, "options": job["options"]}, sort_keys=True, default=str)
+
+
+def _prepared(job: dict):
+    from .engine.ortho import PreparedScene, prepared
+
+    return prepared(_scene_key(job), lambda: PreparedScene(
+        job["image"], _job_model(job), job["dem"], ortho_options(job["options"]),
+        job["geoid"]))
+
+
+def plan_task(job: dict):
+    """Worker task: prepare the scene (kept for its tile tasks) and return its output plan."""
+    _quiet_warnings()
+    return _prepared(job).plan
+
+
+def tiles_task(job: dict, tiles: list, index: int = 0) -> list:
+    """Worker task: ``(tile, block, TileReport)`` of each of ``tiles`` (a run of the plan's
+    tiles), computed exactly as ``ortho`` computes them."""
+    _quiet_warnings()
+    kill = _kill_hook(job["out"]) if index == 1 else None
+    if kill is not None:
+        kill(index, -1)
+    return list(_prepared(job).compute(tiles))
+
+
+def run_split_job(client, job: dict, retries: int = 2, chunk_px: float = 4e6,
+                  progress=None, priority: int = 0) -> dict:
+    """One scene as tile tasks on a Dask cluster, assembled by this process: the plan on a
+    worker, then runs of ``chunk_px`` output pixels as tasks (``retries``: a task whose worker
+    died is rerun), written here in the plan's order by :func:`write_output` as they arrive,
+    so one process writes the file and it has the bytes one ``ortho`` writes."""
+    from .engine.ortho import write_output
+
+    t0 = time.perf_counter()
+    res = _new_result(job)
+    futs: list = []
+    try:
+        fp = _begin(job)
+        plan = client.submit(plan_task, job, retries=retries, pure=False,
+                             priority=priority + 1).result()
+        per = max(1, int(chunk_px // (job["options"]["tile"] ** 2)))
+        runs = [plan.tiles[i:i + per] for i in range(0, len(plan.tiles), per)]
+        futs = [client.submit(tiles_task, job, run, k, retries=retries, pure=False,
+                              priority=priority - k, key=f"tiles-{k}-{_job_key(job)}")
+                for k, run in enumerate(runs)]
+        res["tile_tasks"] = len(runs)
+
+        def blocks():
+            done = 0
+            for k in range(len(futs)):
+                items = futs[k].result()
+                futs[k] = None  # let the worker drop it
+                yield from items
+                done += len(items)
+                if progress is not None:
+                    progress(done, len(plan.tiles))
+
+        rep = write_output(plan, job["out"], ortho_options(job["options"]), blocks(), t0)
+        _complete(job, rep, fp, res)
+    except Exception as exc:  # noqa: BLE001 - a job's failure is its result
+        res["error"] = error_text(exc)
+        for f in futs:
+            if f is not None:
+                f.cancel()
+    res["pid"], res["wall_seconds"] = os.getpid(), time.perf_counter() - t0
+    return res
+
+
+def _job_key(job: dict) -> str:
+    return hashlib.sha1(job["out"].encode()).hexdigest()[:10]
+
+
+def _source_px(path: str) -> float:
+    """Pixels of a job's source image (0 when it does not open: the job reports why)."""
+    try:
+        import rasterio
+
+        with rasterio.open(path) as ds:
+            return float(ds.width) * ds.height
+    except Exception:  # noqa: BLE001
+        return 0.0
 
 
 def check_complete(job: Job | dict) -> tuple[bool, str, dict | None]:
@@ -617,6 +743,8 @@ def check_complete(job: Job | dict) -> tuple[bool, str, dict | None]:
         return False, f"output does not open: {exc}", None
     if shape != rec.get("shape"):
         return False, f"output shape {shape} differs from the record {rec.get('shape')}", None
+    if rec.get("sha256") != sha256_file(out):
+        return False, "output content differs from the record (SHA-256)", None
     return True, "complete", doc
 
 
@@ -631,17 +759,20 @@ class Progress:
         self.done = self.failed = 0
         self.tiles = ""
         self._last = 0.0
+        self._lock = threading.Lock()  # the writers of split scenes report from threads
 
     def tile(self, job_id: str, done: int, total: int) -> None:
-        self.tiles = f"  {job_id}: tile {done}/{total}"
-        if time.monotonic() - self._last > 0.1 or done == total:
-            self.draw()
+        with self._lock:
+            self.tiles = f"  {job_id}: tile {done}/{total}"
+            if time.monotonic() - self._last > 0.1 or done == total:
+                self.draw()
 
     def job(self, ok: bool) -> None:
-        self.done += 1
-        self.failed += 0 if ok else 1
-        self.tiles = ""
-        self.draw()
+        with self._lock:
+            self.done += 1
+            self.failed += 0 if ok else 1
+            self.tiles = ""
+            self.draw()
 
     def draw(self) -> None:
         if not self.enabled:
@@ -668,11 +799,24 @@ def _worker_env(n_workers: int, pocl_threads: int | None) -> dict:
     return env
 
 
+def _lost_result(job: dict, exc: BaseException | None, retries: int) -> dict:
+    res = _new_result(job)
+    res.update(pid=None, host=None,
+               error=f"{type(exc).__name__}: {exc} (after {retries} retries)")
+    return res
+
+
 def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None = None,
              retries: int = 2, progress: Progress | None = None, echo=None,
-             pocl_threads: int | None = None) -> list[dict]:
+             pocl_threads: int | None = None, split_mpx: float = 36.0,
+             chunk_mpx: float = 4.0) -> list[dict]:
     """Run ``jobs`` in-process (neither given), on a LocalCluster of ``workers`` processes or
-    on the scheduler at ``scheduler``; results in job order."""
+    on the scheduler at ``scheduler``; results in job order.
+
+    On a cluster, a job whose source image has at least ``split_mpx`` Mpx is split into tile
+    tasks of about ``chunk_mpx`` output Mpx each (:func:`run_split_job`), so that one large
+    scene also spreads over the workers; smaller jobs are one task each.
+    """
     echo = echo or (lambda s: None)
     progress = progress or Progress(len(jobs), False)
     dicts = [j.as_dict() for j in jobs]
@@ -683,6 +827,7 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
             progress.job(results[i]["status"] == "ok")
         return results  # type: ignore[return-value]
 
+    import concurrent.futures as cf
     import logging
 
     from distributed import Client, LocalCluster, as_completed
@@ -709,27 +854,34 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
         else:
             echo(f"dask scheduler {client.scheduler.address} (no dashboard: install bokeh "
                  "for one)")
-        # largest inputs first: the last jobs to start are the short ones
-        sizes = [os.path.getsize(j["image"]) for j in dicts]
+        sizes = [_source_px(j["image"]) for j in dicts]
+        split = [i for i in range(len(dicts)) if sizes[i] and sizes[i] >= split_mpx * 1e6]
+        whole = [i for i in range(len(dicts)) if i not in split]
+        # largest first (Dask runs higher priorities first): the last to start are the short
+        # ones; the tile runs of a split scene in their order, so that its writer keeps up
         futs = {}
-        for i, j in enumerate(dicts):
-            key = f"ortho-{i}-{hashlib.sha1(j['out'].encode()).hexdigest()[:10]}"
-            f = client.submit(run_job, j, key=key, retries=retries, pure=False,
-                              priority=sizes[i])
+        for i in whole:
+            j = dicts[i]
+            f = client.submit(run_job, j, key=f"ortho-{i}-{_job_key(j)}", retries=retries,
+                              pure=False, priority=int(sizes[i]))
             futs[f] = i
-        for f in as_completed(list(futs)):
-            i = futs[f]
-            if f.status == "finished":
-                results[i] = f.result()
-            else:
-                exc = f.exception()
-                results[i] = {"id": dicts[i]["id"], "where": dicts[i]["where"],
-                              "image": dicts[i]["image"], "out": dicts[i]["out"],
-                              "status": "failed", "error": f"{type(exc).__name__}: {exc} "
-                              f"(after {retries} retries)", "seconds": None,
-                              "mpx_per_s": None, "width": None, "height": None,
-                              "grid_error_max_px": None, "grid_error_rms_px": None}
-            progress.job(results[i]["status"] == "ok")
+        with cf.ThreadPoolExecutor(max(1, min(4, len(split)))) as writers:
+            threads = {
+                writers.submit(run_split_job, client, dicts[i], retries, chunk_mpx * 1e6,
+                               _job_progress(dicts[i]["id"], progress.tile),
+                               int(sizes[i]) << 8): i
+                for i in split}
+            for f in as_completed(list(futs)):
+                i = futs[f]
+                if f.status == "finished":
+                    results[i] = f.result()
+                else:
+                    results[i] = _lost_result(dicts[i], f.exception(), retries)
+                progress.job(results[i]["status"] == "ok")
+            for t in cf.as_completed(threads):
+                i = threads[t]
+                results[i] = t.result()
+                progress.job(results[i]["status"] == "ok")
     finally:
         client.close()
         if cluster is not None:
@@ -802,7 +954,8 @@ def write_report(report: dict, path: str | os.PathLike) -> Path:
 def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
               resume: bool = False, workers: int | None = None, scheduler: str | None = None,
               retries: int = 2, progress: bool = False, echo=None,
-              pocl_threads: int | None = None) -> dict:
+              pocl_threads: int | None = None, split_mpx: float = 36.0,
+              chunk_mpx: float = 4.0) -> dict:
     """Run (or resume) ``jobs``; returns the report (and writes it when ``report_path``)."""
     t0 = time.perf_counter()
     results: list[dict | None] = [None] * len(jobs)
@@ -816,7 +969,8 @@ def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
         todo.append(i)
     bar = Progress(len(todo), progress)
     ran = run_jobs([jobs[i] for i in todo], workers=workers, scheduler=scheduler,
-                   retries=retries, progress=bar, echo=echo, pocl_threads=pocl_threads)
+                   retries=retries, progress=bar, echo=echo, pocl_threads=pocl_threads,
+                   split_mpx=split_mpx, chunk_mpx=chunk_mpx)
     bar.close()
     for i, r in zip(todo, ran, strict=True):
         results[i] = r
@@ -867,6 +1021,12 @@ def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
               help="Dask retries of a job whose worker died.")
 @click.option("--pocl-threads", default=None, type=click.IntRange(1, None),
               help="--workers: PoCL threads per worker (default: PoCL's own, all cores).")
+@click.option("--split-mpx", default=36.0, show_default=True, type=click.FloatRange(0, None),
+              help="On a cluster, split scenes of at least this many source Mpx into tile "
+                   "tasks (assembled by one writer here).")
+@click.option("--chunk-mpx", default=4.0, show_default=True,
+              type=click.FloatRange(0, None, min_open=True),
+              help="Output Mpx per tile task of a split scene.")
 @click.option("--resume", is_flag=True,
               help="Skip jobs whose output is complete (verified against its sidecar).")
 @click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False),
@@ -875,8 +1035,8 @@ def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
 @click.option("--quiet", is_flag=True, help="No progress bar, no summary.")
 def batch(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern, crs, res,
           bounds, resampling, mode, tolerance, nodata, co, cog, tile, dem_resampling, device,
-          workers, scheduler, retries, pocl_threads, resume, report_path, dry_run, quiet
-          ) -> None:
+          workers, scheduler, retries, pocl_threads, split_mpx, chunk_mpx, resume, report_path,
+          dry_run, quiet) -> None:
     """Orthorectify many scenes: from a MANIFEST (CSV or JSON) or the IMAGES glob.
 
     \b
@@ -927,7 +1087,7 @@ def batch(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern
     rp = report_path or str(Path(out_dir) / "batch-report.json")
     rep = run_batch(jobs, report_path=rp, resume=resume, workers=workers, scheduler=scheduler,
                     retries=retries, progress=not quiet and sys.stderr.isatty(), echo=echo,
-                    pocl_threads=pocl_threads)
+                    pocl_threads=pocl_threads, split_mpx=split_mpx, chunk_mpx=chunk_mpx)
     t = rep["totals"]
     if not quiet:
         click.echo(f"{t['jobs']} jobs: {t['ok']} ok, {t['failed']} failed, {t['skipped']} "

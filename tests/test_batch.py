@@ -15,7 +15,13 @@ import pytest
 import rasterio
 from click.testing import CliRunner
 
-from orthorect.batch import KILL_ONCE_ENV, glob_jobs, read_manifest, sidecar_path
+from orthorect.batch import (
+    KILL_ONCE_ENV,
+    check_complete,
+    glob_jobs,
+    read_manifest,
+    sidecar_path,
+)
 from orthorect.cli import main
 
 N_SCENES = 5
@@ -159,6 +165,28 @@ def test_resume_after_interrupted_run_redoes_only_what_is_missing(scenes, tmp_pa
     assert status == {"s0": "ok", "s1": "ok", "s2": "failed", "s3": "skipped", "s4": "ok"}
     _check_outputs(out, refs)
 
+    # and its content: one pixel changed in place, size and mtime put back, is redone
+    s3 = out / "s3.tif"
+    st = s3.stat()
+    with rasterio.open(s3) as ds:
+        offset = int(ds.get_tag_item("BLOCK_OFFSET_0_0", "TIFF", bidx=1))
+    with open(s3, "r+b") as fh:
+        fh.seek(offset + 1000)
+        b = fh.read(1)
+        fh.seek(offset + 1000)
+        fh.write(bytes([b[0] ^ 0xFF]))
+    os.utime(s3, ns=(st.st_atime_ns, st.st_mtime_ns))
+    job3 = read_manifest(man, out)[3]
+    assert Path(job3.out) == s3
+    ok, why, _ = check_complete(job3)
+    assert not ok and "SHA-256" in why
+    r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(out), "--resume",
+                                  "--quiet"])
+    status = {n: j["status"] for n, j in _by_id(_report(out)).items()}
+    assert status == {"s0": "skipped", "s1": "skipped", "s2": "failed", "s3": "ok",
+                      "s4": "skipped"}
+    _check_outputs(out, refs)
+
 
 def test_manifest_errors_name_row_and_key(scenes, tmp_path):
     root, _ = scenes
@@ -235,3 +263,41 @@ def test_in_process_glob_run(scenes, tmp_path, monkeypatch):
                                   "--out-pattern", "{parent}.tif", "--out-dir", str(out)])
     assert r.exit_code == 1 and "4 ok, 1 failed" in r.output
     _check_outputs(out, refs)
+
+
+def _sha(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def test_split_scenes_as_tile_tasks_give_the_bytes_of_ortho(scenes, tmp_path, monkeypatch):
+    """Every scene split into tile tasks (64 px tiles, ~3 tiles per task) over 2 workers, one
+    worker killed in the middle of s3's tiles: each output is the very file one ``ortho`` with
+    the same options writes (SHA-256), written by the one assembling process."""
+    from orthorect.engine.ortho import OrthoOptions, orthorectify
+
+    root, refs = scenes
+    ref = {}
+    for name in refs:
+        d = root / "scenes" / name
+        p = tmp_path / "ref" / f"{name}.tif"
+        p.parent.mkdir(exist_ok=True)
+        orthorectify(d / "image.tif", d / "truth.json", d / "dem.tif", p, OrthoOptions(tile=64))
+        ref[name] = _sha(p)
+    out = tmp_path / "out"
+    marker = tmp_path / "killed.txt"
+    monkeypatch.setenv(KILL_ONCE_ENV, f"{marker}:s3.tif")
+    r = CliRunner().invoke(main, ["batch", str(_manifest(root, "jobs-split.csv")),
+                                  "--out-dir", str(out), "--workers", "2", "--tile", "64",
+                                  "--split-mpx", "0", "--chunk-mpx", "0.012", "--quiet"])
+    assert marker.exists(), "the kill hook did not fire"
+    assert r.exit_code == 1, r.output
+    jobs = _by_id(_report(out))
+    assert jobs[BAD]["status"] == "failed" and "RasterioIOError" in jobs[BAD]["error"]
+    for name, sha in ref.items():
+        assert jobs[name]["status"] == "ok", jobs[name]["error"]
+        assert jobs[name]["tile_tasks"] >= 3
+        assert jobs[name]["pid"] == os.getpid(), "the assembling writer is this process"
+        assert _sha(out / f"{name}.tif") == sha, name
+    assert not list(out.glob(".*.part-*")), "a temporary output was left behind"

@@ -322,112 +322,175 @@ def tile_coords(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
     return out, g.report
 
 
-def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorModel,
-                 dem: str | os.PathLike | Dem, out: str | os.PathLike,
-                 opts: OrthoOptions | None = None, geoid: str | None = None,
-                 progress=None) -> dict:
-    """Orthorectify ``image`` through ``model`` onto ``dem`` into the GeoTIFF ``out``.
+def tile_rng(tile: tuple[int, int, int, int]) -> np.random.Generator:
+    """The random pixels a tile's grid error is measured at: seeded by the tile's place only, so
+    a tile computes the same wherever and in whatever order it runs (tile tasks on a cluster
+    give the same bytes as one ``ortho``)."""
+    return np.random.default_rng([0, tile[0], tile[1]])
 
-    Returns a report: output grid, timings, throughput, grid error per tile and overall.
-    """
-    from .resample import METHODS, support_margin, to_dtype
 
-    opts = opts or OrthoOptions()
-    t_start = time.perf_counter()
-    if opts.mode not in ("grid", "exact"):
-        raise OrthoError(f"--mode must be grid or exact, got {opts.mode!r}")
-    if opts.resampling not in METHODS:
-        raise OrthoError(f"--resampling {opts.resampling!r}: expected one of {list(METHODS)}")
-    from ..rpc import Rpc
+@dataclass
+class OutputPlan:
+    """What the writer of an output needs (picklable: it travels from a worker to the writer)."""
 
-    d = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
-    with rasterio.open(image) as src:
-        bands, dtype, src_nodata = src.count, src.dtypes[0], src.nodata
-        size = (src.height, src.width)
-    eng = get_engine(opts.device)
-    if isinstance(model, Rpc):
-        rpc, sm = model, None
-        grid = plan_output(rpc, d, opts, size=size)
-        kern = TileKernels(None, d.grid.data, bicubic=opts.dem_bicubic, engine=eng, rpc=rpc)
-        kern.rpc_model = rpc
-        model_name = rpc.source
-    else:
-        sm = model if isinstance(model, SensorModel) else SensorModel(load(model))
-        if size != (sm.lines, sm.samples):
-            raise OrthoError(f"{image}: image is {size[0]} lines x {size[1]} samples but "
-                             f"the model {sm.scene.source} says {sm.lines} x {sm.samples}")
-        grid = plan_output(sm, d, opts)
-        tm = TableModel(sm, Tables(line_table(sm, margin=256), detector_table(sm)))
-        kern = TileKernels(DeviceTables.upload(tm, eng), d.grid.data, bicubic=opts.dem_bicubic)
-        model_name = str(sm.scene.source)
-    kern.lines, kern.samples = size
-    nodata = opts.nodata
-    if nodata is None:
-        nodata = float("nan") if np.issubdtype(np.dtype(dtype), np.floating) else 0.0
-    geo = Geodesy(grid, d)
-    method = opts.resampling
-    code = METHODS[method]
-    margin = support_margin(method) + 1
-    profile = {
-        "driver": "GTiff", "width": grid.width, "height": grid.height, "count": bands,
-        "dtype": dtype, "crs": grid.crs.to_wkt(), "transform": grid.transform,
-        "nodata": nodata, "tiled": True, "blockxsize": 512, "blockysize": 512,
-        "BIGTIFF": "IF_SAFER",
-    }
-    profile.update({k.lower() if k.lower() in ("compress", "tiled") else k: v
-                    for k, v in opts.creation_options.items()})
-    tiles = grid.tiles(opts.tile)
+    profile: dict
+    tiles: list[tuple[int, int, int, int]]
+    crs: str
+    res: float
+    width: int
+    height: int
+    bounds: list[float]
+    meta: dict  # model, dem, device: the file's ORTHORECT tag
+
+
+class PreparedScene:
+    """One scene ready to compute tiles in this process: model tables and DEM on the device, the
+    output grid and the source reader. Building one costs the set-up of a whole ``ortho``; a
+    cluster worker keeps it for the scene's next tile tasks (:func:`prepared`)."""
+
+    def __init__(self, image: str | os.PathLike, model, dem: str | os.PathLike | Dem,
+                 opts: OrthoOptions, geoid: str | None = None):
+        from ..rpc import Rpc
+        from .resample import METHODS, support_margin
+
+        if opts.mode not in ("grid", "exact"):
+            raise OrthoError(f"--mode must be grid or exact, got {opts.mode!r}")
+        if opts.resampling not in METHODS:
+            raise OrthoError(f"--resampling {opts.resampling!r}: expected one of "
+                             f"{list(METHODS)}")
+        self.opts = opts
+        d = self.dem = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
+        with rasterio.open(image) as src:
+            self.bands, self.dtype, self.src_nodata = src.count, src.dtypes[0], src.nodata
+            size = self.size = (src.height, src.width)
+        eng = self.eng = get_engine(opts.device)
+        if isinstance(model, Rpc):
+            grid = plan_output(model, d, opts, size=size)
+            kern = TileKernels(None, d.grid.data, bicubic=opts.dem_bicubic, engine=eng,
+                               rpc=model)
+            kern.rpc_model = model
+            model_name = model.source
+        else:
+            sm = model if isinstance(model, SensorModel) else SensorModel(load(model))
+            if size != (sm.lines, sm.samples):
+                raise OrthoError(f"{image}: image is {size[0]} lines x {size[1]} samples but "
+                                 f"the model {sm.scene.source} says {sm.lines} x {sm.samples}")
+            grid = plan_output(sm, d, opts)
+            tm = TableModel(sm, Tables(line_table(sm, margin=256), detector_table(sm)))
+            kern = TileKernels(DeviceTables.upload(tm, eng), d.grid.data,
+                               bicubic=opts.dem_bicubic)
+            model_name = str(sm.scene.source)
+        kern.lines, kern.samples = size
+        self.kern, self.grid = kern, grid
+        nodata = opts.nodata
+        if nodata is None:
+            nodata = float("nan") if np.issubdtype(np.dtype(self.dtype), np.floating) else 0.0
+        self.nodata = nodata
+        self.geo = Geodesy(grid, d)
+        self.code = METHODS[opts.resampling]
+        self.margin = support_margin(opts.resampling) + 1
+        self.source = _Source(str(image))
+        profile = {
+            "driver": "GTiff", "width": grid.width, "height": grid.height,
+            "count": self.bands, "dtype": self.dtype, "crs": grid.crs.to_wkt(),
+            "transform": grid.transform, "nodata": nodata, "tiled": True,
+            "blockxsize": 512, "blockysize": 512, "BIGTIFF": "IF_SAFER",
+        }
+        profile.update({k.lower() if k.lower() in ("compress", "tiled") else k: v
+                        for k, v in opts.creation_options.items()})
+        self.plan = OutputPlan(
+            profile=profile, tiles=grid.tiles(opts.tile), crs=grid.crs.to_string(),
+            res=grid.res, width=grid.width, height=grid.height,
+            bounds=[grid.west, grid.north - grid.height * grid.res,
+                    grid.west + grid.width * grid.res, grid.north],
+            meta={"model": model_name, "dem": d.source, "device": eng.name})
+
+    def compute(self, tiles, progress=None):
+        """``(tile, block, TileReport)`` for each of ``tiles`` in order; the source window of a
+        tile is read in a thread while the tile before it is resampled."""
+        from .resample import to_dtype
+
+        kern, opts = self.kern, self.opts
+        bands, nodata, size = self.bands, self.nodata, self.size
+
+        def finish(job):
+            (r0, c0, hh, ww), tg, fut = job
+            data = fut.result() if fut is not None else None
+            if data is None:
+                vals = np.full((bands, hh * ww), nodata, dtype=np.float32)
+            else:
+                vals = kern.resample_buffer(tg.coords, hh * ww, data, tg.window[0],
+                                            tg.window[2], size[0], size[1], self.code,
+                                            self.src_nodata, nodata)
+            block = to_dtype(vals, self.dtype, nodata).reshape(bands, hh, ww)
+            return (r0, c0, hh, ww), block, tg.report
+
+        with cf.ThreadPoolExecutor(1) as reader:
+            pending = None
+            for done, tile in enumerate(tiles, start=1):
+                r0, c0, hh, ww = tile
+                cg = coarse_grids(self.geo, r0, c0, hh, ww)
+                tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile), self.margin)
+                fut = None
+                if tg.window is not None:
+                    a0, a1, b0, b1 = tg.window
+                    fut = reader.submit(self.source.read, a0, b0, a1 - a0, b1 - b0)
+                if pending is not None:
+                    yield finish(pending)
+                pending = (tile, tg, fut)
+                if progress is not None:
+                    progress(done, len(tiles))
+            if pending is not None:
+                yield finish(pending)
+
+
+_PREPARED: dict[str, PreparedScene] = {}
+
+
+def prepared(key: str, build) -> PreparedScene:
+    """This process's :class:`PreparedScene` for ``key`` (``build()`` makes it the first time);
+    the last two are kept (a worker alternating between two scenes' tiles keeps both)."""
+    ps = _PREPARED.pop(key, None)
+    if ps is None:
+        ps = build()
+    _PREPARED[key] = ps
+    while len(_PREPARED) > 2:
+        _PREPARED.pop(next(iter(_PREPARED)))
+    return ps
+
+
+def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, blocks,
+                 t_start: float | None = None) -> dict:
+    """Write the tiles ``blocks`` yields (``(tile, block, TileReport)``, in ``plan.tiles``
+    order) into the GeoTIFF ``out`` (COG with ``opts.cog``): a temporary name renamed when
+    complete, one writer per file. Returns the ``ortho`` report."""
+    t_start = time.perf_counter() if t_start is None else t_start
     reports: list[TileReport] = []
-    rng = np.random.default_rng(0)
-    source = _Source(str(image))
     out = Path(out)
     final = out
     # GDAL's block cache defaults to 5 % of the RAM and holds written blocks until it is full:
     # bound it so that memory follows the tile size, not the scene size
     with atomic_path(out) as tmp, rasterio.Env(GDAL_CACHEMAX=opts.gdal_cache_mb):
-        with rasterio.open(tmp, "w", **profile) as dst, \
-                cf.ThreadPoolExecutor(1) as reader, cf.ThreadPoolExecutor(1) as writer:
-            pending = None
+        with rasterio.open(tmp, "w", **plan.profile) as dst, \
+                cf.ThreadPoolExecutor(1) as writer:
             writes = []
-
-            def finish(job) -> None:
-                (r0, c0, hh, ww), tg, fut = job
-                data = fut.result() if fut is not None else None
-                if data is None:
-                    vals = np.full((bands, hh * ww), nodata, dtype=np.float32)
-                else:
-                    vals = kern.resample_buffer(tg.coords, hh * ww, data, tg.window[0],
-                                                tg.window[2], size[0], size[1], code,
-                                                src_nodata, nodata)
-                block = to_dtype(vals, dtype, nodata).reshape(bands, hh, ww)
+            for (r0, c0, hh, ww), block, rep in blocks:
+                reports.append(rep)
                 writes.append(writer.submit(dst.write, block, window=Window(c0, r0, ww, hh)))
-
-            for done, tile in enumerate(tiles, start=1):
-                r0, c0, hh, ww = tile
-                cg = coarse_grids(geo, r0, c0, hh, ww)
-                tg = tile_geometry(kern, geo, cg, tile, opts, rng, margin)
-                reports.append(tg.report)
-                fut = None
-                if tg.window is not None:
-                    a0, a1, b0, b1 = tg.window
-                    fut = reader.submit(source.read, a0, b0, a1 - a0, b1 - b0)
-                if pending is not None:
-                    finish(pending)
-                pending = (tile, tg, fut)
-                if progress is not None:
-                    progress(done, len(tiles))
-            if pending is not None:
-                finish(pending)
+                if len(writes) > 4:  # the writer keeps up; bound what waits for it
+                    writes.pop(0).result()
             for w in writes:
                 w.result()
+            if len(reports) != len(plan.tiles):
+                raise OrthoError(f"{out}: {len(reports)} tiles written of {len(plan.tiles)}")
             errs = [r.err_max_px for r in reports if r.err_max_px is not None]
             rms = [r.err_rms_px for r in reports if r.err_rms_px is not None]
             summary = {
-                "mode": opts.mode, "resampling": method,
+                "mode": opts.mode, "resampling": opts.resampling,
                 "tolerance_px": opts.tolerance if opts.mode == "grid" else None,
                 "grid_error_max_px": max(errs) if errs else None,
                 "grid_error_rms_px": float(np.sqrt(np.mean(np.square(rms)))) if rms else None,
-                "model": model_name, "dem": d.source, "device": eng.name,
+                **plan.meta,
             }
             dst.update_tags(ORTHORECT=json.dumps(summary),
                             ORTHORECT_GRID_ERROR_MAX_PX=str(summary["grid_error_max_px"]))
@@ -443,13 +506,25 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
                 if cog_tmp.exists():
                     cog_tmp.unlink()
     elapsed = time.perf_counter() - t_start
-    npx = grid.width * grid.height
+    npx = plan.width * plan.height
     return {
-        "output": str(final),
-        "crs": grid.crs.to_string(), "res": grid.res, "width": grid.width,
-        "height": grid.height, "bounds": [grid.west, grid.north - grid.height * grid.res,
-                                          grid.west + grid.width * grid.res, grid.north],
-        "tiles": len(tiles), "seconds": elapsed, "mpx_per_s": npx / elapsed / 1e6,
+        "output": str(final), "crs": plan.crs, "res": plan.res, "width": plan.width,
+        "height": plan.height, "bounds": list(plan.bounds),
+        "tiles": len(plan.tiles), "seconds": elapsed, "mpx_per_s": npx / elapsed / 1e6,
         **summary,
         "tile_reports": [asdict(r) for r in reports],
     }
+
+
+def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorModel,
+                 dem: str | os.PathLike | Dem, out: str | os.PathLike,
+                 opts: OrthoOptions | None = None, geoid: str | None = None,
+                 progress=None) -> dict:
+    """Orthorectify ``image`` through ``model`` onto ``dem`` into the GeoTIFF ``out``.
+
+    Returns a report: output grid, timings, throughput, grid error per tile and overall.
+    """
+    opts = opts or OrthoOptions()
+    t_start = time.perf_counter()
+    ps = PreparedScene(image, model, dem, opts, geoid)
+    return write_output(ps.plan, out, opts, ps.compute(ps.plan.tiles, progress), t_start)
