@@ -48,9 +48,11 @@ exit status is 1 when any job failed, 2 when the manifest is invalid (then nothi
 **Outputs and --resume.** ``orthorectify`` writes to a temporary name and renames it when
 complete. After that, the job writes a sidecar ``OUT.batch.json``: a fingerprint of the inputs
 (path, size, mtime and a SHA-256 of the content of files up to 8 MiB, of the first and last MiB of
-larger ones) and of the options, the output's size, mtime and shape, and the job's report.
+larger ones) and of the options, the output's size, mtime, shape and SHA-256, and the job's
+report.
 ``--resume`` skips a job only when its sidecar matches the current inputs and options, the output
-has the recorded size and mtime, opens as a GeoTIFF and has the recorded shape; anything else
+has the recorded size and mtime, opens as a GeoTIFF, has the recorded shape and the recorded
+SHA-256 of its whole content (measured 0.9 s per GB here, little against redoing it); anything else
 (missing, truncated, options changed, killed before the sidecar was written) is redone.
 
 **Report.** ``--report`` (default ``OUT_DIR/batch-report.json``) and a Markdown twin: per job
@@ -82,8 +84,17 @@ machine. Dask's default ``MALLOC_TRIM_THRESHOLD_=65536`` made every worker job 3
 (1.07 vs 0.82 s per 2k scene); our LocalCluster unsets it, and workers of an external cluster
 should run with ``distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_: null``.
 
-Not done here: tile-level tasks that spread one very large scene over the workers (with a
-single writer assembling the output); a scene is one task.
+**Large scenes on a cluster** (``--split-mpx``, default 36 source Mpx, i.e. 6k x 6k and up):
+the scene is not one task but a plan task (the output grid, computed on a worker, which keeps
+the prepared scene: tables and DEM on its device) and tile tasks of about ``--chunk-mpx`` output
+Mpx each (a run of consecutive tiles of the plan), spread over all workers; each worker prepares
+the scene once and keeps it for its next tile tasks. The blocks come back to the ``batch``
+process, whose one writer (:func:`~orthorect.engine.ortho.write_output`, the same code ``ortho``
+writes with) puts them into the temporary output in the plan's order and renames it when
+complete: no two processes ever write one file, and the file has the bytes a single ``ortho``
+writes (the grid-error sample pixels are seeded per tile, so a tile computes the same anywhere).
+A killed worker's tile tasks are rerun by Dask (``--retries``); a tile task's error fails the
+job alone. Tile progress of split scenes is drawn as for in-process jobs.
 """
 
 from __future__ import annotations

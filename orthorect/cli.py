@@ -60,18 +60,25 @@ def main() -> None:
               help="DEM cell size in m (default: 4 GSD, clipped to 8..30 m).")
 @click.option("--no-render", is_flag=True,
               help="Procedural raw image instead of the rendered texture (benchmark scenes).")
+@click.option("--zy3-aux", "zy3_aux", default=None, type=click.Path(file_okay=False),
+              help="zy3-* sensors: also write the truth scene as ZY-3 auxiliary files "
+                   "(*_att.txt, *_gps.txt, *_imagingTime.txt, NAD.cbr, NAD.txt) into this "
+                   "folder, for 'orthorect import'.")
 def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gcps: int,
              n_control: int, gcp_image_sigma: float, gcp_ground_sigma: float,
              relief: float | None, lon: float | None, lat: float | None,
-             dem_cell: float | None, no_render: bool) -> None:
+             dem_cell: float | None, no_render: bool, zy3_aux: str | None) -> None:
     """Simulate a scene with known truth into OUTDIR.
 
     Writes scene.json (nominal model), truth.json (with injected errors), dem.tif, texture.tif,
-    image.tif and gcps.csv.
+    image.tif and gcps.csv; with --zy3-aux DIR also truth.json as ZY-3 auxiliary files.
     """
     from .simulate import SimulationOptions
     from .simulate import simulate as run
 
+    if zy3_aux is not None and not sensor.startswith("zy3-"):
+        raise click.UsageError(f"--zy3-aux writes ZY-3 auxiliary files: it needs a zy3-* "
+                               f"sensor, not {sensor}")
     opts = SimulationOptions(sensor=sensor, seed=seed, lines=lines, samples=samples,
                              n_gcps=n_gcps, n_control=n_control,
                              gcp_image_sigma=gcp_image_sigma,
@@ -84,6 +91,15 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
     click.echo(f"injected: time offset {inj['time_offset'] * 1e3:+.3f} ms, attitude bias "
                f"{[round(x * 1e6, 1) for x in inj['attitude_bias_rotvec']]} urad, mounting "
                f"{ {k: round(v * 1e6, 1) for k, v in inj['mounting'].items()} } urad")
+    if zy3_aux is not None:
+        from pathlib import Path
+
+        from .scene import load
+        from .simulate.zy3_aux import write_zy3_aux
+
+        paths = write_zy3_aux(load(Path(outdir) / "truth.json"), zy3_aux)
+        names = ", ".join(p.name for p in paths.values())
+        click.echo(f"ZY-3 auxiliary files of truth.json ({names}) -> {zy3_aux}")
 
 
 @main.command()

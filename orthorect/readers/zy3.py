@@ -52,6 +52,7 @@ from ..scene import (
     Mounting,
     SceneModel,
 )
+from ._conventions import convention
 
 TIME_ORIGIN = datetime(2009, 1, 1)  # UTC calendar, no leap seconds counted
 _ASSIGN = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(.*?)\s*;?\s*(//.*)?$")
@@ -349,6 +350,7 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
     if not 0 < samples <= fx.size:
         raise _fail(cbr_path, "count", f"{fx.size} detectors for an image of {samples} samples")
 
+    _log_conventions()
     t0 = math.floor(line_tc[0])
     epoch = timecode_to_utc(t0).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
     lines = line_tc.size
@@ -367,6 +369,26 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
                "timecode_epoch": float(t0), "nad_mounting": [nad.roll, nad.pitch, nad.yaw]},
         source=str(folder),
     )
+
+
+CONVENTIONS = (
+    "timeCode = UTC calendar seconds since 2009-01-01 00:00:00 without leap seconds (each "
+    "record's dateTime says the same instant); the scene epoch is the whole second at or before "
+    "line 0",
+    "*_att.txt q1..q3 = vector part, q4 = scalar, body -> J2000 (v_J2000 = R(q) v_body); "
+    "attitude slerped, WGS84 = ITRF ephemeris by 8-point Lagrange, IERS Earth orientation",
+    "line of sight (tan Fy, tan Fx, 1) with camera +z to the ground: R_body<-cam = M_NAD * "
+    "Ry(pi), psi_x = Fx, psi_y = Fy -- settled by the provider's RPC (zy3_rpc.txt, 0.003 px)",
+    "NAD.txt roll/pitch/yaw as R = Rx(roll) Ry(pitch) Rz(yaw) with seed 000 eq. 4's signs -- "
+    "unverified by data: the real product's angles are all zero",
+    "pixel origin: line i = imaging-time row i, sample j = .cbr detector j (the format note), "
+    "0-based pixel centres, no shift (mean RPC residual < 0.002 px)",
+)
+
+
+def _log_conventions() -> None:
+    for text in CONVENTIONS:
+        convention("zy3", text)
 
 
 def _sign_consistent(q: np.ndarray) -> np.ndarray:
