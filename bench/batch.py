@@ -40,6 +40,10 @@ VARIANTS = {
     "workers-2-pocl-1": ["--workers", "2", "--pocl-threads", "1"],
     # every scene as tile tasks (~4 Mpx each) assembled by one writer in the client
     "workers-2-split": ["--workers", "2", "--split-mpx", "0"],
+    # the scaling of tile tasks with one core per worker (as on a cluster of single-core
+    # workers): 1 vs 2 workers of 1 PoCL thread each
+    "workers-1-pocl-1-split": ["--workers", "1", "--pocl-threads", "1", "--split-mpx", "0"],
+    "workers-2-pocl-1-split": ["--workers", "2", "--pocl-threads", "1", "--split-mpx", "0"],
 }
 DEFAULT_SIZES = "2048,2560,3072,3584,4096,4608,5120,6144"
 

@@ -681,16 +681,24 @@ def run_split_job(client, job: dict, retries: int = 2, chunk_px: float = 4e6,
                              priority=priority + 1).result()
         per = max(1, int(chunk_px // (job["options"]["tile"] ** 2)))
         runs = [plan.tiles[i:i + per] for i in range(0, len(plan.tiles), per)]
-        futs = [client.submit(tiles_task, job, run, k, retries=retries, pure=False,
-                              priority=priority - k, key=f"tiles-{k}-{_job_key(job)}")
-                for k, run in enumerate(runs)]
         res["tile_tasks"] = len(runs)
+        # a window of tasks in flight: enough to keep every worker busy while this process
+        # writes, few enough that finished blocks waiting for the writer stay bounded
+        ahead = max(8, 3 * len(client.scheduler_info().get("workers", {})))
+
+        def submit(k: int):
+            return client.submit(tiles_task, job, runs[k], k, retries=retries, pure=False,
+                                 priority=priority - k, key=f"tiles-{k}-{_job_key(job)}")
+
+        futs.extend(submit(k) for k in range(min(ahead, len(runs))))
 
         def blocks():
             done = 0
-            for k in range(len(futs)):
+            for k in range(len(runs)):
                 items = futs[k].result()
                 futs[k] = None  # let the worker drop it
+                if k + ahead < len(runs):
+                    futs.append(submit(k + ahead))
                 yield from items
                 done += len(items)
                 if progress is not None:
