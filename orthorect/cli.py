@@ -445,28 +445,47 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
 @click.option("-o", "--out", "out", required=True, type=click.Path(dir_okay=False),
               help="The scene model to write (orthorect-scene/1 JSON).")
 @click.option("--format", "fmt", default="auto", show_default=True,
-              type=click.Choice(["auto", "zy3", "pleiades", "spot5-geom"]),
+              type=click.Choice(["auto", "zy3", "pleiades", "spot5-geom", "spot5-dimap"]),
               help="Force the product format instead of detecting it from the files.")
 def import_(product: str, out: str, fmt: str) -> None:
     """Read a vendor product's metadata into an orthorect-scene/1 model.
 
     \b
-    zy3         a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr, NAD.txt
-    pleiades    a DIMAP v1.4 PHRDIMAP_*.XML (physical model)
-    spot5-geom  an OSSIM keyword list of a SPOT-5 scene (ossimSpot5Model)
+    zy3          a folder with ZY-3's *_att.txt, *_gps.txt, *_imagingTime.txt, *.cbr, NAD.txt
+    pleiades     a DIMAP v1.4 PHRDIMAP_*.XML (physical model)
+    spot5-geom   an OSSIM keyword list of a SPOT-5 scene (ossimSpot5Model)
+    spot5-dimap  a SPOT-5 DIMAP METADATA.DIM (Dimap_Document, MISSION SPOT)
+
+    The conventions a reader had to choose are printed on stderr.
     """
-    from .readers import read_dimap_physical, read_spot5_geom, read_zy3
+    import logging
+
+    from .readers import read_dimap_physical, read_spot5_dimap, read_spot5_geom, read_zy3
     from .scene import save
 
-    kind = fmt if fmt != "auto" else detect_product(product)
-    readers = {"zy3": read_zy3, "pleiades": read_dimap_physical, "spot5-geom": read_spot5_geom}
-    scene = readers[kind](product)
+    log = logging.getLogger("orthorect.readers")
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    handler.setLevel(logging.INFO)
+    level = log.level
+    log.addHandler(handler)
+    if log.getEffectiveLevel() > logging.INFO:
+        log.setLevel(logging.INFO)
+    try:
+        kind = fmt if fmt != "auto" else detect_product(product)
+        readers = {"zy3": read_zy3, "pleiades": read_dimap_physical,
+                   "spot5-geom": read_spot5_geom, "spot5-dimap": read_spot5_dimap}
+        scene = readers[kind](product)
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
     save(scene, out)
     click.echo(f"{kind}: {scene.lines} lines x {scene.samples} samples -> {out}")
 
 
 def detect_product(path: str) -> str:
     """The product format of a file or folder, from its content."""
+    import re
     from pathlib import Path
 
     p = Path(path)
@@ -478,10 +497,14 @@ def detect_product(path: str) -> str:
     text = p.read_bytes()[:1 << 20].decode("utf-8", "replace")
     if "PHR_Dimap_Document" in text[:4096]:
         return "pleiades"
+    if re.search(r"<Dimap_Document[\s>]", text[:4096]) and (
+            re.search(r"<MISSION>\s*SPOT\s*</MISSION>", text)
+            or "METADATA.DIM" in p.name.upper()):
+        return "spot5-dimap"  # the reader refuses other SPOT missions, naming the element
     if "ossimSpot5Model" in text:
         return "spot5-geom"
     raise click.UsageError(f"{p}: unrecognised product (ZY-3 folder, Pléiades DIMAP v1.4, "
-                           "SPOT-5 OSSIM geom); use --format")
+                           "SPOT-5 OSSIM geom, SPOT-5 DIMAP METADATA.DIM); use --format")
 
 
 try:  # the batch command lives with its engine (orthorect/batch.py)

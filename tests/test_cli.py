@@ -145,7 +145,7 @@ def test_import_detects_each_product(tmp_path):
                        (d / "pleiades" / "PHRDIMAP_P1BP--2018122638935449CP.XML", "pleiades"),
                        (d / "spot5" / "spot5-1.geom", "spot5-geom")):
         res = _run("import", path, "-o", tmp_path / f"{kind}.json")
-        assert res.exit_code == 0 and res.output.startswith(kind), res.output
+        assert res.exit_code == 0 and res.stdout.startswith(kind), res.output
     res = CliRunner().invoke(main, ["import", str(d / "dem" / "egm96_15.gtx"), "-o",
                                     str(tmp_path / "x.json")])
     assert res.exit_code == 2 and "unrecognised product" in res.output
