@@ -17,7 +17,8 @@ Times: ``timeCode`` counts calendar seconds since 2009-01-01 00:00:00 UTC *witho
 i.e. the UTC calendar time ``datetime(2009, 1, 1) + timedelta(seconds=timeCode)`` (each record's
 ``dateTime`` says the same instant, which the reader checks). The scene epoch is the whole UTC
 second at or before the first line, so every scene time is ``timeCode - floor(timeCode_line0)``
-exactly (no leap second can fall inside one scene).
+exactly (no leap second can fall inside one scene): the reader keeps every ``timeCode`` as the
+decimal written (a float64 of ~4e8 s steps by 6e-8 s) and subtracts the epoch before rounding.
 
 Image coordinates: line ``i`` of the image is row ``i`` of the imaging-time file and sample ``j``
 is detector ``j`` of the ``.cbr`` file (the format note: the first image pixel is aligned with the
@@ -36,6 +37,7 @@ import math
 import os
 import re
 from datetime import datetime, timedelta
+from decimal import Decimal, InvalidOperation
 from pathlib import Path
 
 import numpy as np
@@ -101,6 +103,23 @@ def _float(path: Path, where: str, text: str) -> float:
     return x
 
 
+def _timecode(path: Path, where: str, text: str) -> Decimal:
+    """A ``timeCode`` / ``Time`` value, exactly as written: about 4e8 s, where a float64 steps by
+    6e-8 s, so the times keep their decimals until the scene epoch is subtracted."""
+    try:
+        d = Decimal(text.strip())
+    except InvalidOperation:
+        raise _fail(path, where, f"not a number: {text!r}") from None
+    if not d.is_finite():
+        raise _fail(path, where, f"not a finite number: {text!r}")
+    return d
+
+
+def _seconds_after(times: list[Decimal], t0: int) -> np.ndarray:
+    """Scene times ``times - t0`` (s), subtracted exactly, then rounded once to float64."""
+    return np.array([float(t - t0) for t in times])
+
+
 def _parse_blocks(path: Path) -> tuple[dict[str, str], list[tuple[str, int, dict[str, str]]]]:
     """Top-level ``key = value ;`` pairs and the ``name = { key = value ; ... }`` blocks."""
     header: dict[str, str] = {}
@@ -136,8 +155,10 @@ def _parse_blocks(path: Path) -> tuple[dict[str, str], list[tuple[str, int, dict
     return header, blocks
 
 
-def _records(path: Path, prefix: str, keys: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """``timeCode`` and the ``keys`` of every ``prefix*`` block, checked against ``dateTime``."""
+def _records(path: Path, prefix: str, keys: tuple[str, ...]
+             ) -> tuple[list[Decimal], np.ndarray]:
+    """``timeCode`` (exact decimals) and the ``keys`` of every ``prefix*`` block, checked
+    against ``dateTime``."""
     header, blocks = _parse_blocks(path)
     blocks = [b for b in blocks if b[0].startswith(prefix)]
     if not blocks:
@@ -148,16 +169,17 @@ def _records(path: Path, prefix: str, keys: tuple[str, ...]) -> tuple[np.ndarray
             raise _fail(path, "groupNumber", f"says {header['groupNumber']} records, the file "
                         f"holds {len(blocks)}")
     times = np.empty(len(blocks))
+    exact: list[Decimal] = []
     values = np.empty((len(blocks), len(keys)))
     for i, (name, no, rec) in enumerate(blocks):
         for j, key in enumerate(("timeCode",) + keys):
             if key not in rec:
                 raise _fail(path, f"{name}.{key}", f"missing (record at line {no})")
-            x = _float(path, f"{name}.{key}", rec[key])
             if j == 0:
-                times[i] = x
+                exact.append(_timecode(path, f"{name}.{key}", rec[key]))
+                times[i] = float(exact[-1])
             else:
-                values[i, j - 1] = x
+                values[i, j - 1] = _float(path, f"{name}.{key}", rec[key])
         if "dateTime" in rec:
             _check_datetime(path, f"{name}.dateTime", rec["dateTime"], times[i])
     bad = np.flatnonzero(~(np.diff(times) > 0))
@@ -165,7 +187,7 @@ def _records(path: Path, prefix: str, keys: tuple[str, ...]) -> tuple[np.ndarray
         k = int(bad[0]) + 1
         raise _fail(path, f"{blocks[k][0]}.timeCode", f"times not increasing: {times[k]!r} "
                     f"follows {times[k - 1]!r}")
-    return times, values
+    return exact, values
 
 
 def _check_datetime(path: Path, where: str, text: str, tc: float) -> None:
@@ -185,8 +207,8 @@ def _check_datetime(path: Path, where: str, text: str, tc: float) -> None:
                     f"({timecode_to_utc(tc).isoformat()} UTC) by {diff:.6f} s")
 
 
-def read_attitude(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """``timeCode`` and scalar-first body → J2000 quaternions of an ``*_att.txt`` file."""
+def read_attitude(path: Path) -> tuple[list[Decimal], np.ndarray]:
+    """``timeCode`` (exact) and scalar-first body → J2000 quaternions of an ``*_att.txt`` file."""
     times, q = _records(path, "attData", ("q1", "q2", "q3", "q4"))
     q = q[:, [3, 0, 1, 2]]
     norms = np.linalg.norm(q, axis=1)
@@ -197,8 +219,8 @@ def read_attitude(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return times, q / norms[:, None]
 
 
-def read_gps(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``timeCode``, WGS84 positions and velocities of a ``*_gps.txt`` file."""
+def read_gps(path: Path) -> tuple[list[Decimal], np.ndarray, np.ndarray]:
+    """``timeCode`` (exact), WGS84 positions and velocities of a ``*_gps.txt`` file."""
     header, _ = _parse_blocks(path)
     ctype = header.get("coordinateType", "WGS84").strip().upper()
     if ctype != "WGS84":
@@ -207,8 +229,8 @@ def read_gps(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return times, v[:, :3], v[:, 3:]
 
 
-def read_imaging_time(path: Path) -> np.ndarray:
-    """The ``timeCode`` of every image line of an ``*_imagingTime.txt`` file."""
+def read_imaging_time(path: Path) -> list[Decimal]:
+    """The ``timeCode`` (exact) of every image line of an ``*_imagingTime.txt`` file."""
     rows = []
     for no, raw in enumerate(_lines(path), start=1):
         parts = raw.split()
@@ -222,16 +244,16 @@ def read_imaging_time(path: Path) -> np.ndarray:
             raise _fail(path, f"line {no} RelLine", f"not an integer: {parts[0]!r}") from None
         if rel != len(rows):
             raise _fail(path, f"line {no} RelLine", f"expected line {len(rows)}, got {rel}")
-        rows.append(_float(path, f"line {no} Time", parts[1]))
+        rows.append(_timecode(path, f"line {no} Time", parts[1]))
     if len(rows) < 2:
         raise _fail(path, "Time", f"{len(rows)} line times, at least 2 needed")
-    times = np.asarray(rows)
+    times = np.array([float(r) for r in rows])
     bad = np.flatnonzero(~(np.diff(times) > 0))
     if bad.size:
         k = int(bad[0]) + 1
         raise _fail(path, f"RelLine {k} Time", f"times not increasing: {times[k]!r} follows "
                     f"{times[k - 1]!r}")
-    return times
+    return rows
 
 
 def read_cbr(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -351,17 +373,20 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
         raise _fail(cbr_path, "count", f"{fx.size} detectors for an image of {samples} samples")
 
     _log_conventions()
-    t0 = math.floor(line_tc[0])
+    t0 = math.floor(line_tc[0])  # Decimal floor: exact
     epoch = timecode_to_utc(t0).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
-    lines = line_tc.size
+    lines = len(line_tc)
     return SceneModel(
         lines=lines,
         samples=int(samples),
         epoch=epoch,
-        line_time=LineTime(lines=np.arange(lines, dtype=np.float64), times=line_tc - t0),
+        line_time=LineTime(lines=np.arange(lines, dtype=np.float64),
+                           times=_seconds_after(line_tc, t0)),
         look_angles=LookAngles("table", psi_x=fx[:samples].copy(), psi_y=fy[:samples].copy()),
-        attitude=Attitude("J2000", att_t - t0, _sign_consistent(quats), Interpolation("slerp")),
-        ephemeris=Ephemeris("ITRF", gps_t - t0, pos, vel, Interpolation("lagrange", 8)),
+        attitude=Attitude("J2000", _seconds_after(att_t, t0), _sign_consistent(quats),
+                          Interpolation("slerp")),
+        ephemeris=Ephemeris("ITRF", _seconds_after(gps_t, t0), pos, vel,
+                            Interpolation("lagrange", 8)),
         mounting=camera_mounting(nad),
         earth_orientation=EarthOrientation("iers"),
         sensor="ZY3-NAD",
