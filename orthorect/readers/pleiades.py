@@ -55,6 +55,7 @@ from ..scene import (
     Mounting,
     SceneModel,
 )
+from ._conventions import convention
 
 _XML_MAX_BYTES = 64 * 1024 * 1024
 ATTITUDE_SAMPLES = 2001  # samples of the attitude polynomials over OFFSET ± SCALE
@@ -167,9 +168,21 @@ def _polyval(c: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.polynomial.polynomial.polyval(x, c)
 
 
+CONVENTIONS = (
+    "line l (0-based pixel centre) at START + l * SENSOR_LINE_PERIOD (CNES grid rows are "
+    "l + 0.5) -- settled by the CNES direct-location grid (0.2 mm)",
+    "look direction (psiY(s), -psiX(s), 1) with the polynomial values used directly (not "
+    "tangents), s = the 0-based column; sensor frame = camera frame, mounting identity",
+    "Q0 = scalar, sensor -> ECEF; attitude polynomials sampled every SCALE/1000 s, 8-point "
+    "Lagrange; ephemeris 8-point Lagrange; no light-time or aberration correction",
+)
+
+
 def read_dimap_physical(path: str | os.PathLike) -> SceneModel:
     """The scene model of a Pléiades DIMAP v1.4 ``PHRDIMAP_*.XML`` (see the module docstring)."""
     path = Path(path)
+    for text in CONVENTIONS:
+        convention("pleiades", text)
     root = _parse(path)
     if _local(root.tag) != "PHR_Dimap_Document":
         raise _fail(path, _local(root.tag) or "root", "not a Pléiades DIMAP v1 document "

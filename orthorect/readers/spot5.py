@@ -69,6 +69,7 @@ from ..scene import (
     Mounting,
     SceneModel,
 )
+from ._conventions import convention
 
 __all__ = ["read_spot5_geom", "attitude_matrix", "orbital_frame", "parse_keywords"]
 
@@ -210,9 +211,21 @@ def _utc(path: Path, key: str, text: str) -> tuple[datetime, Decimal]:
     return whole, Decimal(m.group(7) or "0")
 
 
+CONVENTIONS = (
+    "(line, sample) of an OSSIM image point (x, y) = (y - 0.5, x - 1); line time = "
+    "reference_line_time + period * (line - reference_line_time_line) -- settled by OSSIM's "
+    "spot5-1.gcp (0.41 mm)",
+    "camera line of sight (-tan psi_y, tan psi_x, -1), detector k = sample k, mounting identity",
+    "attitude samples (pitch, roll, yaw) in OSSIM's R_orbit<-body matrix, orbital frame Z = P/|P|,"
+    " X = unit(V x Z), Y = Z x X; body -> ECEF quaternions slerped",
+)
+
+
 def read_spot5_geom(path: str | os.PathLike) -> SceneModel:
     """The scene model of a SPOT-5 OSSIM ``.geom`` keyword list (see the module docstring)."""
     path = Path(path)
+    for text in CONVENTIONS:
+        convention("spot5-geom", text)
     k = _Keys(path, parse_keywords(path))
     if k.kv.get("type", "").strip() != "ossimSpot5Model":
         raise _fail(path, "type", f"not an ossimSpot5Model keyword list "
