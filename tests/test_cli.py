@@ -179,3 +179,19 @@ def test_locate_with_orthometric_heights(tmp_path):
                                                    for r in rows))
     b = _read(back.output)
     assert abs(float(b[0]["line"]) - 1000.5) < 1e-4 and abs(float(b[1]["sample"]) - 35000) < 1e-4
+
+
+def test_geoid_heights_match_shareloc_reference():
+    """EGM96 heights from ``egm96_15.gtx``, bilinear, against shareloc's test values (its
+    ``test_geoid``; ``../shared/data/README.md``): to 1e-6 m (measured <= 1e-7 m), at the
+    equator, at Ventoux and at a western longitude."""
+    from conftest import shared_data
+
+    from orthorect.dem import Grid
+
+    g = Grid.open(shared_data() / "dem" / "egm96_15.gtx")
+    ref = [((0.1, 0.0), 17.12881622), ((5.19368066, 44.20749145), 50.8618354),
+           ((-119.0, -9.0), -12.516327)]
+    for (lon, lat), n in ref:
+        got = float(g.sample(np.array([lon]), np.array([lat]))[0])
+        assert abs(got - n) < 1e-6, (lon, lat, got, n)
