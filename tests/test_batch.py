@@ -301,3 +301,31 @@ def test_split_scenes_as_tile_tasks_give_the_bytes_of_ortho(scenes, tmp_path, mo
         assert jobs[name]["pid"] == os.getpid(), "the assembling writer is this process"
         assert _sha(out / f"{name}.tif") == sha, name
     assert not list(out.glob(".*.part-*")), "a temporary output was left behind"
+
+
+def test_rpc_jobs_whole_and_split_give_the_bytes_of_ortho(scenes, tmp_path):
+    """An RPC scene (fitted to s0's rigorous model) in a manifest: in-process and as tile tasks
+    on one worker, both the file ``ortho --rpc`` writes."""
+    from orthorect.engine.ortho import OrthoOptions, orthorectify
+    from orthorect.model.sensor import SensorModel
+    from orthorect.rpc.fit import fit_rpc
+    from orthorect.rpc.read import read_rpc, write_rpb
+    from orthorect.scene import load
+
+    root, _ = scenes
+    d = root / "scenes" / "s0"
+    rpc, _rep = fit_rpc(SensorModel(load(d / "truth.json")), -100.0, 3000.0)
+    rpb = write_rpb(rpc, tmp_path / "s0.RPB")
+    ref = tmp_path / "ref.tif"
+    orthorectify(d / "image.tif", read_rpc(rpb), d / "dem.tif", ref, OrthoOptions(tile=64))
+    man = tmp_path / "rpc.csv"
+    man.write_text("image,rpc,dem,out,tile\n"
+                   f"{d / 'image.tif'},{rpb},{d / 'dem.tif'},rpc.tif,64\n")
+    for extra in ([], ["--workers", "1", "--split-mpx", "0", "--chunk-mpx", "0.02"]):
+        out = tmp_path / f"out{len(extra)}"
+        r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(out), "--quiet",
+                                      *extra])
+        assert r.exit_code == 0, r.output
+        job = _report(out)["jobs"][0]
+        assert job["status"] == "ok" and (job["tile_tasks"] or 0) >= (3 if extra else 0)
+        assert _sha(out / "rpc.tif") == _sha(ref), extra
