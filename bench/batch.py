@@ -35,8 +35,9 @@ from pathlib import Path
 
 VARIANTS = {
     "in-process": [],
-    "workers-1": ["--workers", "1"],
-    "workers-2": ["--workers", "2"],
+    # one task per scene (never split)
+    "workers-1": ["--workers", "1", "--split-mpx", "1e12"],
+    "workers-2": ["--workers", "2", "--split-mpx", "1e12"],
     "workers-2-pocl-1": ["--workers", "2", "--pocl-threads", "1"],
     # every scene as tile tasks (~4 Mpx each) assembled by one writer in the client
     "workers-2-split": ["--workers", "2", "--split-mpx", "0"],

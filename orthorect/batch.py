@@ -84,7 +84,7 @@ machine. Dask's default ``MALLOC_TRIM_THRESHOLD_=65536`` made every worker job 3
 (1.07 vs 0.82 s per 2k scene); our LocalCluster unsets it, and workers of an external cluster
 should run with ``distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_: null``.
 
-**Large scenes on a cluster** (``--split-mpx``, default 36 source Mpx, i.e. 6k x 6k and up):
+**Large scenes on a cluster** (``--split-mpx``, default 64 source Mpx, i.e. 8k x 8k and up):
 the scene is not one task but a plan task (the output grid, computed on a worker, which keeps
 the prepared scene: tables and DEM on its device) and tile tasks of about ``--chunk-mpx`` output
 Mpx each (a run of consecutive tiles of the plan), spread over all workers; each worker prepares
@@ -670,6 +670,8 @@ def run_split_job(client, job: dict, retries: int = 2, chunk_px: float = 4e6,
     worker, then runs of ``chunk_px`` output pixels as tasks (``retries``: a task whose worker
     died is rerun), written here in the plan's order by :func:`write_output` as they arrive,
     so one process writes the file and it has the bytes one ``ortho`` writes."""
+    from distributed import wait
+
     from .engine.ortho import write_output
 
     t0 = time.perf_counter()
@@ -677,8 +679,16 @@ def run_split_job(client, job: dict, retries: int = 2, chunk_px: float = 4e6,
     futs: list = []
     try:
         fp = _begin(job)
-        plan = client.submit(plan_task, job, retries=retries, pure=False,
-                             priority=priority + 1).result()
+        # the plan on every worker at once (up to 16): the first to finish gives the plan, the
+        # others have their prepared scene ready when the tile tasks arrive (measured 2 s of
+        # set-up per worker on a 10k scene, which would otherwise be serial)
+        addrs = list(client.scheduler_info().get("workers", {}))[:16] or [None]
+        plans = [client.submit(plan_task, job, retries=retries, pure=False,
+                               priority=priority + 1, workers=[a] if a else None,
+                               allow_other_workers=True, key=f"plan-{i}-{_job_key(job)}")
+                 for i, a in enumerate(addrs)]
+        first = wait(plans, return_when="FIRST_COMPLETED").done
+        plan = next(iter(first)).result()
         per = max(1, int(chunk_px // (job["options"]["tile"] ** 2)))
         runs = [plan.tiles[i:i + per] for i in range(0, len(plan.tiles), per)]
         res["tile_tasks"] = len(runs)
@@ -705,6 +715,7 @@ def run_split_job(client, job: dict, retries: int = 2, chunk_px: float = 4e6,
                     progress(done, len(plan.tiles))
 
         rep = write_output(plan, job["out"], ortho_options(job["options"]), blocks(), t0)
+        del plans
         _complete(job, rep, fp, res)
     except Exception as exc:  # noqa: BLE001 - a job's failure is its result
         res["error"] = error_text(exc)
@@ -827,7 +838,7 @@ def _lost_result(job: dict, exc: BaseException | None, retries: int) -> dict:
 
 def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None = None,
              retries: int = 2, progress: Progress | None = None, echo=None,
-             pocl_threads: int | None = None, split_mpx: float = 36.0,
+             pocl_threads: int | None = None, split_mpx: float = 64.0,
              chunk_mpx: float = 4.0) -> list[dict]:
     """Run ``jobs`` in-process (neither given), on a LocalCluster of ``workers`` processes or
     on the scheduler at ``scheduler``; results in job order.
@@ -945,14 +956,14 @@ def markdown(report: dict) -> str:
         f"(resume); {t['execution']}; wall {t['wall_seconds']:.2f} s, "
         f"{_fmt(t['mpx_per_s'], '.2f')} Mpx/s, {_fmt(t['scenes_per_hour'], '.0f')} scenes/hour; "
         f"grid error max {_fmt(t['grid_error_max_px'], '.4f')} px.", "",
-        "| job | status | seconds | Mpx/s | size | grid error max (px) | error |",
-        "|---|---|---:|---:|---|---:|---|",
+        "| job | status | seconds | Mpx/s | size | tile tasks | grid error max (px) | error |",
+        "|---|---|---:|---:|---|---:|---:|---|",
     ]
     for r in report["jobs"]:
         size = f"{r['width']} x {r['height']}" if r.get("width") else ""
         err = (r.get("error") or "").replace("|", "\\|").replace("\n", " ")
         lines.append(f"| {r['id']} | {r['status']} | {_fmt(r['seconds'], '.2f')} | "
-                     f"{_fmt(r['mpx_per_s'], '.2f')} | {size} | "
+                     f"{_fmt(r['mpx_per_s'], '.2f')} | {size} | {r.get('tile_tasks') or ''} | "
                      f"{_fmt(r['grid_error_max_px'], '.4f')} | {err} |")
     return "\n".join(lines) + "\n"
 
@@ -973,7 +984,7 @@ def write_report(report: dict, path: str | os.PathLike) -> Path:
 def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
               resume: bool = False, workers: int | None = None, scheduler: str | None = None,
               retries: int = 2, progress: bool = False, echo=None,
-              pocl_threads: int | None = None, split_mpx: float = 36.0,
+              pocl_threads: int | None = None, split_mpx: float = 64.0,
               chunk_mpx: float = 4.0) -> dict:
     """Run (or resume) ``jobs``; returns the report (and writes it when ``report_path``)."""
     t0 = time.perf_counter()
@@ -1040,7 +1051,7 @@ def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
               help="Dask retries of a job whose worker died.")
 @click.option("--pocl-threads", default=None, type=click.IntRange(1, None),
               help="--workers: PoCL threads per worker (default: PoCL's own, all cores).")
-@click.option("--split-mpx", default=36.0, show_default=True, type=click.FloatRange(0, None),
+@click.option("--split-mpx", default=64.0, show_default=True, type=click.FloatRange(0, None),
               help="On a cluster, split scenes of at least this many source Mpx into tile "
                    "tasks (assembled by one writer here).")
 @click.option("--chunk-mpx", default=4.0, show_default=True,
