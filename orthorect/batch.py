@@ -94,7 +94,15 @@ writes with) puts them into the temporary output in the plan's order and renames
 complete: no two processes ever write one file, and the file has the bytes a single ``ortho``
 writes (the grid-error sample pixels are seeded per tile, so a tile computes the same anywhere).
 A killed worker's tile tasks are rerun by Dask (``--retries``); a tile task's error fails the
-job alone. Tile progress of split scenes is drawn as for in-process jobs.
+job alone. Tile progress of split scenes is drawn as for in-process jobs. The plan task goes to
+every worker at once (up to 16): the first gives the plan, the others have the scene prepared
+when its tiles arrive; at most ``max(8, 3 x workers)`` tile tasks are in flight per scene, which
+bounds the finished blocks waiting for the writer.
+
+Measured (bench/batch.py ``--sizes 10000``, one 10k x 10k scene, 139 Mpx out, job seconds,
+median of 3, this 2-core machine): in-process 10.3 s; ``--workers 2`` whole 10.3 s, split 9.6 s;
+one single-core worker (``--pocl-threads 1``) split 15.5 s, two 10.6 s (1.46x: the writer and the
+block transfers run on the same two cores). Scene set-up is ~2 s per worker.
 """
 
 from __future__ import annotations
