@@ -60,17 +60,25 @@ status (ok, failed, skipped), error, seconds, Mpx/s (output pixels), measured gr
 (wall time, scenes per hour, Mpx/s). A progress bar over jobs (and the tiles of the running job
 when in-process) is drawn on a terminal, nothing otherwise.
 
-**How work is split on PoCL** (measured with bench/batch.py on this project's 2-core AMD EPYC
-machine, PoCL 3.0 pthread device, ortho defaults, every variant a fresh process timed end to
-end, the machine shared with other work so +-10 %):
+**How work is split on PoCL** (measured with bench/batch.py, PoCL 3.0 pthread device, ortho
+defaults, every variant a fresh process timed end to end; two 2-core machines of this project,
+the first shared with other work so +-10 %):
 
-| variant                        | 4 x 2k x 2k, median of 3 | 8 scenes 2k..6k (186 Mpx)      |
-|--------------------------------|--------------------------|--------------------------------|
-| shell loop of ``ortho``        | 5.16 s                   | 30.7 s, 938 scenes/h, 6.1 Mpx/s  |
-| in-process (the default)       | 4.60 s (1.12x)           | 26.1 s, 1105 scenes/h, 7.2 Mpx/s |
-| ``--workers 1``                | 4.55 s                   | 25.6 s                         |
-| ``--workers 2``                | 4.42 s (1.17x)           | 23.2 s, 1242 scenes/h, 8.0 Mpx/s |
-| ``--workers 2 --pocl-threads 1`` | 4.38 s                 | 26.4 s                         |
+================================  ===========  ===========  ====================================
+variant                           EPYC 4 x 2k  EPYC 8 x     Xeon 8 scenes 2k..6k (186 Mpx)
+                                  (median/3)   2k..6k
+================================  ===========  ===========  ====================================
+shell loop of ``ortho``           5.16 s       30.7 s       18.5 s, 1560 scenes/h, 10.1 Mpx/s
+in-process (the default)          4.60 s       26.1 s       16.4 s (1.13x), 1759 scenes/h
+``--workers 1``                   4.55 s       25.6 s       17.7 s
+``--workers 2``                   4.42 s       23.2 s       15.1 s (1.23x), 1912 scenes/h
+``--workers 2 --pocl-threads 1``  4.38 s       26.4 s       15.1 s
+``--workers 2 --split-mpx 0``                               17.0 s (1.08x)
+================================  ===========  ===========  ====================================
+
+(``bench/results/batch.json`` holds the Intel run.) Splitting every scene into tile tasks costs
+~13 % when there are enough scenes to keep the workers busy (each worker prepares each scene,
+the blocks travel to the writer), hence the split only for large scenes (``--split-mpx``).
 
 One process already keeps both cores busy in the kernels (PoCL spreads each NDRange over all
 cores); a second process only overlaps the host-side serial parts (reading the source
