@@ -165,3 +165,46 @@ def test_import_command(tmp_path):
     assert res.exit_code == 0, res.output
     sc = load(out)
     assert (sc.lines, sc.samples) == (5378, 8192)
+
+
+def _tif(path: Path, lines: int, samples: int) -> None:
+    import rasterio
+
+    with rasterio.open(path, "w", driver="GTiff", width=samples, height=lines, count=1,
+                       dtype="uint8") as ds:
+        ds.write(np.zeros((1, lines, samples), np.uint8))
+
+
+def test_image_size_comes_from_the_products_image(tmp_path):
+    """The format note: the image may be narrower than the .cbr (first sample = detector 0) and
+    starts at imaging-time row 0; the one image of the folder gives the size."""
+    folder = _folder(tmp_path)
+    _tif(folder / "scene.tif", 4000, 5000)
+    s = read_zy3(folder)
+    assert (s.lines, s.samples) == (4000, 5000) and s.sensor == "ZY3-NAD"
+    (tmp_path / "full").mkdir()
+    full = read_zy3(_folder(tmp_path / "full"))  # no image: every row and detector
+    assert (full.lines, full.samples) == (5378, 8192)
+    assert np.array_equal(s.look_angles.psi_x, full.look_angles.psi_x[:5000])
+    assert np.array_equal(s.line_time.times, full.line_time.times[:4000])
+    # the real folder's own (blank) zy3.jpg: the full size
+    real = read_zy3(ZY3)
+    assert (real.lines, real.samples) == (5378, 8192)
+
+
+@pytest.mark.parametrize("lines, samples, match", [
+    (4000, 8193, r"scene\.tif: width: 8193 samples, but NAD\.cbr has 8192 detectors"),
+    (5379, 100, r"scene\.tif: height: 5379 lines, but DX_ZY3_NAD_imagingTime\.txt times 5378"),
+])
+def test_image_larger_than_the_model_is_refused(tmp_path, lines, samples, match):
+    folder = _folder(tmp_path)
+    _tif(folder / "scene.tif", lines, samples)
+    with pytest.raises(SceneError, match=match):
+        read_zy3(folder)
+
+
+def test_corrupt_image_is_named(tmp_path):
+    folder = _folder(tmp_path)
+    (folder / "scene.tif").write_bytes(b"II*\x00garbage")
+    with pytest.raises(SceneError, match=r"scene\.tif: the product's image does not open"):
+        read_zy3(folder)

@@ -463,7 +463,10 @@ def test_reader_logs_each_convention_once(truths, tmp_path, caplog):
     read_zy3(tmp_path)
     read_zy3(tmp_path)
     said = [r.getMessage() for r in caplog.records if r.name == "orthorect.readers"]
-    assert len(said) == len(zy3_reader.CONVENTIONS) >= 5
+    # the fixed ones, and how the image size was found (no image in the folder here)
+    assert len(said) == len(zy3_reader.CONVENTIONS) + 1 and len(said) >= 6
+    assert len(set(said)) == len(said)
+    assert any("no single image" in s for s in said)
     for text in zy3_reader.CONVENTIONS:
         assert said.count(f"zy3 convention: {text}") == 1
     assert any("unverified by data" in s and "NAD.txt" in s for s in said)

@@ -22,7 +22,13 @@ decimal written (a float64 of ~4e8 s steps by 6e-8 s) and subtracts the epoch be
 
 Image coordinates: line ``i`` of the image is row ``i`` of the imaging-time file and sample ``j``
 is detector ``j`` of the ``.cbr`` file (the format note: the first image pixel is aligned with the
-0th look-angle pair), at pixel centres: the engine's 0-based convention, no shift.
+0th look-angle pair), at pixel centres: the engine's 0-based convention, no shift. The image may
+be narrower than the ``.cbr`` (the note says so): when the folder holds one image (``.tif`` /
+``.jpg``) its size is the scene's, otherwise every detector and every imaging-time row is.
+
+Other cameras: the mounting file is ``NAD.txt``, else the one named like the ``.cbr``
+(``FWD.cbr`` + ``FWD.txt``); the sensor name (``ZY3-NAD``, ``-FWD``, ``-BWD``) comes from the
+attitude file's name.
 
 Camera frame: the engine's camera looks along ``-z`` (``u = (-tan psi_y, tan psi_x, -1)``), ZY-3's
 along ``+z``. The mounting carries the extra half turn about the body y axis, so
@@ -357,7 +363,10 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
     gps_path = _find(folder, "*_gps.txt", "GPS ephemeris")
     time_path = _find(folder, "*_imagingTime.txt", "imaging time")
     cbr_path = _find(folder, "*.cbr", "look angle (.cbr)")
+    # the mounting file: NAD.txt (nadir), else the one named like the .cbr (FWD.cbr, FWD.txt)
     nad_path = folder / "NAD.txt"
+    if not nad_path.is_file():
+        nad_path = cbr_path.with_suffix(".txt")
     if not nad_path.is_file():
         nad_path = _find(folder, "NAD*.txt", "camera mounting (NAD.txt)")
 
@@ -367,15 +376,33 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
     fx, fy = read_cbr(cbr_path)
     nad = read_mounting(nad_path)
 
+    lines = len(line_tc)
     if samples is None:
-        samples = fx.size
+        size = _image_size(folder)
+        if size is None:
+            samples = fx.size
+            convention("zy3", "no single image (.tif/.jpg) in the product folder: the scene is as "
+                              "wide as the .cbr has detectors and as long as the imaging-time "
+                              "file has rows")
+        else:
+            image, height, samples = size
+            if samples > fx.size:
+                raise _fail(image, "width", f"{samples} samples, but {cbr_path.name} has "
+                            f"{fx.size} detectors")
+            if height > lines:
+                raise _fail(image, "height", f"{height} lines, but {time_path.name} times "
+                            f"{lines}")
+            lines = height
+            convention("zy3", "image size from the product's image file (its first line = "
+                              "imaging-time row 0, its first sample = .cbr detector 0, as the "
+                              "format note says)")
     if not 0 < samples <= fx.size:
         raise _fail(cbr_path, "count", f"{fx.size} detectors for an image of {samples} samples")
+    line_tc = line_tc[:lines]
 
     _log_conventions()
     t0 = math.floor(line_tc[0])  # Decimal floor: exact
     epoch = timecode_to_utc(t0).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
-    lines = len(line_tc)
     return SceneModel(
         lines=lines,
         samples=int(samples),
@@ -389,7 +416,7 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
                             Interpolation("lagrange", 8)),
         mounting=camera_mounting(nad),
         earth_orientation=EarthOrientation("iers"),
-        sensor="ZY3-NAD",
+        sensor=_sensor_name(att_path),
         extra={"reader": "orthorect.readers.zy3", "timecode_origin": "2009-01-01T00:00:00 UTC",
                "timecode_epoch": float(t0), "nad_mounting": [nad.roll, nad.pitch, nad.yaw]},
         source=str(folder),
@@ -414,6 +441,32 @@ CONVENTIONS = (
 def _log_conventions() -> None:
     for text in CONVENTIONS:
         convention("zy3", text)
+
+
+def _sensor_name(att_path: Path) -> str:
+    """``ZY3-NAD`` / ``ZY3-FWD`` / ``ZY3-BWD`` / ``ZY3-MUX`` from the attitude file's name."""
+    m = re.search(r"ZY3[_-]?(NAD|FWD|BWD|MUX)", att_path.name, re.IGNORECASE)
+    return f"ZY3-{m.group(1).upper()}" if m else "ZY3"
+
+
+def _image_size(folder: Path) -> tuple[Path, int, int] | None:
+    """(file, lines, samples) of the one image of a product folder; None: none or several."""
+    hits = [p for p in sorted(folder.iterdir()) if p.is_file()
+            and p.suffix.lower() in (".tif", ".tiff", ".jpg", ".jpeg")]
+    if len(hits) != 1:
+        return None
+    import warnings
+
+    import rasterio
+    from rasterio.errors import NotGeoreferencedWarning, RasterioIOError
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotGeoreferencedWarning)  # a level-1 image is not
+            with rasterio.open(hits[0]) as ds:
+                return hits[0], int(ds.height), int(ds.width)
+    except RasterioIOError as exc:
+        raise SceneError(f"{hits[0]}: the product's image does not open: {exc}") from None
 
 
 def _sign_consistent(q: np.ndarray) -> np.ndarray:
