@@ -40,10 +40,14 @@ under ``--out-dir``).
 cores. ``--workers N`` starts a ``dask.distributed.LocalCluster`` (N processes, 1 thread each);
 ``--scheduler ADDRESS`` submits to an existing scheduler (the workers need the package and see
 the input and output paths at the same names). Each worker process builds its own OpenCL context
-once (``get_engine`` caches it per process). Jobs are submitted with ``retries=``: a worker killed
-mid-run has its job rerun elsewhere. A job's own error (corrupt TIFF, DEM not covering the image,
-unreadable file) is caught in the job: it fails alone with its message and the rest finish; the
-exit status is 1 when any job failed, 2 when the manifest is invalid (then nothing ran).
+once (``get_engine`` caches it per process) and computes one scene at a time on it (a lock: the
+kernels hold their arguments; workers should run 1 thread each, more processes instead). A task
+whose worker is killed mid-run is rerun elsewhere by Dask, up to ``--retries`` times (the
+scheduler's ``allowed-failures``, set for our LocalCluster; an external scheduler keeps its own);
+a task is not retried for its own error, which would only repeat. A job's own error (corrupt
+TIFF, DEM not covering the image, unreadable file) is caught in the job: it fails alone with its
+message and the rest finish; the exit status is 1 when any job failed, 2 when the manifest is
+invalid (then nothing ran).
 
 **Outputs and --resume.** ``orthorectify`` writes to a temporary name and renames it when
 complete. After that, the job writes a sidecar ``OUT.batch.json``: a fingerprint of the inputs
@@ -103,9 +107,13 @@ complete: no two processes ever write one file, and the file has the bytes a sin
 writes (the grid-error sample pixels are seeded per tile, so a tile computes the same anywhere).
 A killed worker's tile tasks are rerun by Dask (``--retries``); a tile task's error fails the
 job alone. Tile progress of split scenes is drawn as for in-process jobs. The plan task goes to
-every worker at once (up to 16): the first gives the plan, the others have the scene prepared
-when its tiles arrive; at most ``max(8, 3 x workers)`` tile tasks are in flight per scene, which
-bounds the finished blocks waiting for the writer.
+every worker at once (up to 16): the first success gives the plan, the others have the scene
+prepared when its tiles arrive; at most ``max(8, 3 x worker threads)`` tile tasks are in flight
+per scene, which bounds the finished blocks waiting for the writer; up to 4 split scenes are
+written at once, and the workers keep 4 prepared scenes, dropped when their scene is done.
+Ctrl-C stops the split scenes at their next task (no output, the temporary file removed). The
+file has the bytes of ``ortho`` given the same inputs, options, device and library versions
+(the ``ORTHORECT`` tag records absolute input paths, whatever the working directory).
 
 Measured (bench/batch.py ``--sizes 10000``, one 10k x 10k scene, 139 Mpx out, job seconds,
 median of 3, this 2-core machine): in-process 10.3 s; ``--workers 2`` whole 10.3 s, split 9.6 s;
@@ -124,6 +132,7 @@ import signal
 import sys
 import threading
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -133,8 +142,10 @@ SIDECAR_SUFFIX = ".batch.json"
 SIDECAR_FORMAT = "orthorect-batch-job/1"
 HASH_FULL_MAX = 8 << 20  # files up to this size are hashed whole, larger ones head + tail
 HASH_PART = 1 << 20
+PREPARED_SPLIT_JOBS = 4  # split scenes written at once (= the workers' scene cache)
 # test hook: ``MARKER:OUTNAME`` makes the job writing OUTNAME kill its own process (SIGKILL) at
-# its first tile, once (the marker file records that it happened). Used to test Dask's retries.
+# its first tile (a split scene: at its second tile task), once (the marker file records that it
+# happened). Used to test Dask's rerun of a killed worker's task.
 KILL_ONCE_ENV = "ORTHORECT_BATCH_KILL_ONCE"
 
 ORTHO_DEFAULTS: dict = {
@@ -666,78 +677,123 @@ def _prepared(job: dict):
 
 def plan_task(job: dict):
     """Worker task: prepare the scene (kept for its tile tasks) and return its output plan."""
+    from .engine.ortho import DEVICE_LOCK
+
     _quiet_warnings()
-    return _prepared(job).plan
+    with DEVICE_LOCK:
+        return _prepared(job).plan
 
 
 def tiles_task(job: dict, tiles: list, index: int = 0) -> list:
     """Worker task: ``(tile, block, TileReport)`` of each of ``tiles`` (a run of the plan's
     tiles), computed exactly as ``ortho`` computes them."""
+    from .engine.ortho import DEVICE_LOCK
+
     _quiet_warnings()
     kill = _kill_hook(job["out"]) if index == 1 else None
     if kill is not None:
         kill(index, -1)
-    return list(_prepared(job).compute(tiles))
+    with DEVICE_LOCK:
+        return list(_prepared(job).compute(tiles))
 
 
-def run_split_job(client, job: dict, retries: int = 2, chunk_px: float = 4e6,
-                  progress=None, priority: int = 0) -> dict:
-    """One scene as tile tasks on a Dask cluster, assembled by this process: the plan on a
-    worker, then runs of ``chunk_px`` output pixels as tasks (``retries``: a task whose worker
-    died is rerun), written here in the plan's order by :func:`write_output` as they arrive,
-    so one process writes the file and it has the bytes one ``ortho`` writes."""
-    from distributed import wait
+def forget_task(job: dict) -> bool:
+    """Worker-side clean-up after a split scene: drop its prepared scene (DEM, device buffers)."""
+    from .engine.ortho import forget_prepared
+
+    return forget_prepared(_scene_key(job))
+
+
+class Stopped(Exception):
+    """The batch is being interrupted: a split job stops where it is."""
+
+
+def run_split_job(client, job: dict, chunk_px: float = 4e6, progress=None, priority: int = 0,
+                  stop: threading.Event | None = None) -> dict:
+    """One scene as tile tasks on a Dask cluster, assembled by this process: the plan on every
+    worker at once (the first success gives it, the others warm their cache), then runs of
+    ``chunk_px`` output pixels as tasks, written here in the plan's order by
+    :func:`write_output` as they arrive, so one process writes the file and it has the bytes
+    one ``ortho`` writes. A task whose worker died is rerun by Dask (its allowed-failures); a
+    task's own error is the job's error (not retried: it would fail again). ``stop`` set: the
+    job ends as failed at the next task boundary."""
+    import uuid
+
+    from distributed import as_completed
 
     from .engine.ortho import write_output
 
     t0 = time.perf_counter()
     res = _new_result(job)
     futs: list = []
+    plans: list = []
+    run_id = f"{_job_key(job)}-{uuid.uuid4().hex[:8]}"  # keys unique per run on a shared scheduler
+
+    def check_stop() -> None:
+        if stop is not None and stop.is_set():
+            raise Stopped("interrupted")
+
     try:
         fp = _begin(job)
-        # the plan on every worker at once (up to 16): the first to finish gives the plan, the
-        # others have their prepared scene ready when the tile tasks arrive (measured 2 s of
-        # set-up per worker on a 10k scene, which would otherwise be serial)
-        addrs = list(client.scheduler_info().get("workers", {}))[:16] or [None]
-        plans = [client.submit(plan_task, job, retries=retries, pure=False,
-                               priority=priority + 1, workers=[a] if a else None,
-                               allow_other_workers=True, key=f"plan-{i}-{_job_key(job)}")
+        check_stop()
+        # measured 2 s of set-up per worker on a 10k scene: doing it everywhere at once keeps
+        # it off the critical path (up to 16 workers)
+        addrs = list(client.nthreads())[:16] or [None]
+        plans = [client.submit(plan_task, job, retries=0, pure=False, priority=priority + 1,
+                               workers=[a] if a else None, allow_other_workers=True,
+                               key=f"plan-{i}-{run_id}")
                  for i, a in enumerate(addrs)]
-        first = wait(plans, return_when="FIRST_COMPLETED").done
-        plan = next(iter(first)).result()
+        plan, errors = None, []
+        for f in as_completed(plans):
+            if f.status == "finished":
+                plan = f.result()
+                break
+            errors.append(f)
+        if plan is None:
+            errors[0].result()  # every worker failed the plan: its error is the job's
+        check_stop()
         per = max(1, int(chunk_px // (job["options"]["tile"] ** 2)))
         runs = [plan.tiles[i:i + per] for i in range(0, len(plan.tiles), per)]
         res["tile_tasks"] = len(runs)
         # a window of tasks in flight: enough to keep every worker busy while this process
         # writes, few enough that finished blocks waiting for the writer stay bounded
-        ahead = max(8, 3 * len(client.scheduler_info().get("workers", {})))
+        ahead = max(8, 3 * max(1, sum(client.nthreads().values())))
 
         def submit(k: int):
-            return client.submit(tiles_task, job, runs[k], k, retries=retries, pure=False,
-                                 priority=priority - k, key=f"tiles-{k}-{_job_key(job)}")
+            return client.submit(tiles_task, job, runs[k], k, retries=0, pure=False,
+                                 priority=priority - k, key=f"tiles-{k}-{run_id}")
 
         futs.extend(submit(k) for k in range(min(ahead, len(runs))))
 
         def blocks():
             done = 0
             for k in range(len(runs)):
+                check_stop()
                 items = futs[k].result()
                 futs[k] = None  # let the worker drop it
                 if k + ahead < len(runs):
                     futs.append(submit(k + ahead))
                 yield from items
                 done += len(items)
+                del items
                 if progress is not None:
                     progress(done, len(plan.tiles))
 
         rep = write_output(plan, job["out"], ortho_options(job["options"]), blocks(), t0)
-        del plans
         _complete(job, rep, fp, res)
     except Exception as exc:  # noqa: BLE001 - a job's failure is its result
         res["error"] = error_text(exc)
         for f in futs:
             if f is not None:
                 f.cancel()
+    finally:
+        for f in plans:
+            f.cancel()
+        try:  # the workers drop the scene (its DEM and device buffers)
+            if stop is None or not stop.is_set():
+                client.run(forget_task, job)
+        except Exception:  # noqa: BLE001 - best effort
+            pass
     res["pid"], res["wall_seconds"] = os.getpid(), time.perf_counter() - t0
     return res
 
@@ -845,10 +901,11 @@ def _worker_env(n_workers: int, pocl_threads: int | None) -> dict:
     return env
 
 
-def _lost_result(job: dict, exc: BaseException | None, retries: int) -> dict:
+def _lost_result(job: dict, exc: BaseException | None) -> dict:
     res = _new_result(job)
     res.update(pid=None, host=None,
-               error=f"{type(exc).__name__}: {exc} (after {retries} retries)")
+               error=f"{type(exc).__name__}: {exc} (its workers died; Dask's allowed-failures "
+                     "exhausted)")
     return res
 
 
@@ -887,8 +944,10 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
         # Dask sets MALLOC_TRIM_THRESHOLD_=65536 in its workers, which also pins glibc's mmap
         # threshold: every tile-sized array is then mmap'd and faulted in afresh, measured 30 %
         # slower per scene on PoCL (bench/batch.py); unset it (None) for our own workers
+        # --retries: how often a task whose worker died is rerun (the scheduler's
+        # allowed-failures; an external scheduler keeps its own setting)
         with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_":
-                              None}):
+                              None, "distributed.scheduler.allowed-failures": retries}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    silence_logs=logging.ERROR,
                                    env=_worker_env(workers, pocl_threads))
@@ -900,6 +959,11 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
         else:
             echo(f"dask scheduler {client.scheduler.address} (no dashboard: install bokeh "
                  "for one)")
+        threads_per_worker = set(client.nthreads().values())
+        if threads_per_worker - {1}:
+            echo(f"dask workers with {sorted(threads_per_worker)} threads: each process "
+                 "computes one scene at a time on its device (start workers with --nthreads 1 "
+                 "and more processes instead)")
         sizes = [_source_px(j["image"]) for j in dicts]
         split = [i for i in range(len(dicts)) if sizes[i] and sizes[i] >= split_mpx * 1e6]
         whole = [i for i in range(len(dicts)) if i not in split]
@@ -908,26 +972,36 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
         futs = {}
         for i in whole:
             j = dicts[i]
-            f = client.submit(run_job, j, key=f"ortho-{i}-{_job_key(j)}", retries=retries,
-                              pure=False, priority=int(sizes[i]))
+            f = client.submit(run_job, j, key=f"ortho-{i}-{_job_key(j)}-{uuid.uuid4().hex[:8]}",
+                              retries=0, pure=False, priority=int(sizes[i]))
             futs[f] = i
-        with cf.ThreadPoolExecutor(max(1, min(4, len(split)))) as writers:
+        stop = threading.Event()
+        writers = cf.ThreadPoolExecutor(max(1, min(PREPARED_SPLIT_JOBS, len(split))))
+        try:
             threads = {
-                writers.submit(run_split_job, client, dicts[i], retries, chunk_mpx * 1e6,
+                writers.submit(run_split_job, client, dicts[i], chunk_mpx * 1e6,
                                _job_progress(dicts[i]["id"], progress.tile),
-                               int(sizes[i]) << 8): i
+                               int(sizes[i]) << 8, stop): i
                 for i in split}
             for f in as_completed(list(futs)):
                 i = futs[f]
                 if f.status == "finished":
                     results[i] = f.result()
                 else:
-                    results[i] = _lost_result(dicts[i], f.exception(), retries)
+                    results[i] = _lost_result(dicts[i], f.exception())
                 progress.job(results[i]["status"] == "ok")
             for t in cf.as_completed(threads):
                 i = threads[t]
                 results[i] = t.result()
                 progress.job(results[i]["status"] == "ok")
+        except BaseException:
+            # Ctrl-C or an error here: the split jobs stop at their next task, the queued ones
+            # never start, the cluster goes (its pending .result() calls then raise)
+            stop.set()
+            writers.shutdown(wait=False, cancel_futures=True)
+            client.close()
+            raise
+        writers.shutdown(wait=True)
     finally:
         client.close()
         if cluster is not None:
@@ -1064,7 +1138,8 @@ def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Submit to this running dask.distributed scheduler (tcp://host:8786).")
 @click.option("--retries", default=2, show_default=True, type=click.IntRange(0, None),
-              help="Dask retries of a job whose worker died.")
+              help="Reruns of a task whose worker died (LocalCluster: Dask's allowed-failures; "
+                   "an external scheduler keeps its own).")
 @click.option("--pocl-threads", default=None, type=click.IntRange(1, None),
               help="--workers: PoCL threads per worker (default: PoCL's own, all cores).")
 @click.option("--split-mpx", default=64.0, show_default=True, type=click.FloatRange(0, None),

@@ -329,3 +329,21 @@ def test_rpc_jobs_whole_and_split_give_the_bytes_of_ortho(scenes, tmp_path):
         job = _report(out)["jobs"][0]
         assert job["status"] == "ok" and (job["tile_tasks"] or 0) >= (3 if extra else 0)
         assert _sha(out / "rpc.tif") == _sha(ref), extra
+
+
+def test_batch_output_is_the_file_of_the_ortho_command(scenes, tmp_path, monkeypatch):
+    """``orthorect ortho`` run with relative paths from the scene's folder and a batch job of
+    the same scene write the same bytes (the tag records absolute input paths)."""
+    root, _ = scenes
+    d = root / "scenes" / "s1"
+    man = tmp_path / "one.csv"
+    man.write_text("image,model,dem,out\n"
+                   f"{d / 'image.tif'},{d / 'truth.json'},{d / 'dem.tif'},s1.tif\n")
+    r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(tmp_path / "b"),
+                                  "--quiet"])
+    assert r.exit_code == 0, r.output
+    monkeypatch.chdir(d)
+    r = CliRunner().invoke(main, ["ortho", "image.tif", "--model", "truth.json", "--dem",
+                                  "dem.tif", "--out", str(tmp_path / "single.tif"), "--quiet"])
+    assert r.exit_code == 0, r.output
+    assert _sha(tmp_path / "single.tif") == _sha(tmp_path / "b" / "s1.tif")

@@ -343,6 +343,12 @@ class OutputPlan:
     meta: dict  # model, dem, device: the file's ORTHORECT tag
 
 
+def _abs(path: str) -> str:
+    """A file path as the output's tag records it: absolute, so that ``ortho`` run from any
+    folder and ``batch`` (absolute paths) write the same bytes."""
+    return str(Path(path).resolve()) if path and os.path.exists(path) else path
+
+
 class PreparedScene:
     """One scene ready to compute tiles in this process: model tables and DEM on the device, the
     output grid and the source reader. Building one costs the set-up of a whole ``ortho``; a
@@ -403,7 +409,7 @@ class PreparedScene:
             res=grid.res, width=grid.width, height=grid.height,
             bounds=[grid.west, grid.north - grid.height * grid.res,
                     grid.west + grid.width * grid.res, grid.north],
-            meta={"model": model_name, "dem": d.source, "device": eng.name})
+            meta={"model": _abs(model_name), "dem": _abs(d.source), "device": eng.name})
 
     def compute(self, tiles, progress=None):
         """``(tile, block, TileReport)`` for each of ``tiles`` in order; the source window of a
@@ -445,18 +451,28 @@ class PreparedScene:
 
 
 _PREPARED: dict[str, PreparedScene] = {}
+PREPARED_MAX = 4  # scenes kept per process (batch writes up to 4 split scenes at once)
+# one scene computes at a time per process: the OpenCL kernels of an Engine hold their
+# arguments, so two threads (a Dask worker with several threads) must not interleave them
+DEVICE_LOCK = threading.RLock()
 
 
 def prepared(key: str, build) -> PreparedScene:
     """This process's :class:`PreparedScene` for ``key`` (``build()`` makes it the first time);
-    the last two are kept (a worker alternating between two scenes' tiles keeps both)."""
+    the last :data:`PREPARED_MAX` are kept. Call with :data:`DEVICE_LOCK` held."""
     ps = _PREPARED.pop(key, None)
     if ps is None:
         ps = build()
     _PREPARED[key] = ps
-    while len(_PREPARED) > 2:
+    while len(_PREPARED) > PREPARED_MAX:
         _PREPARED.pop(next(iter(_PREPARED)))
     return ps
+
+
+def forget_prepared(key: str) -> bool:
+    """Drop this process's prepared scene ``key`` (its DEM and device buffers); True if held."""
+    with DEVICE_LOCK:
+        return _PREPARED.pop(key, None) is not None
 
 
 def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, blocks,
@@ -474,11 +490,17 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
         with rasterio.open(tmp, "w", **plan.profile) as dst, \
                 cf.ThreadPoolExecutor(1) as writer:
             writes = []
-            for (r0, c0, hh, ww), block, rep in blocks:
-                reports.append(rep)
-                writes.append(writer.submit(dst.write, block, window=Window(c0, r0, ww, hh)))
-                if len(writes) > 4:  # the writer keeps up; bound what waits for it
-                    writes.pop(0).result()
+            try:
+                for (r0, c0, hh, ww), block, rep in blocks:
+                    reports.append(rep)
+                    writes.append(writer.submit(dst.write, block,
+                                                window=Window(c0, r0, ww, hh)))
+                    if len(writes) > 4:  # the writer keeps up; bound what waits for it
+                        writes.pop(0).result()
+            finally:  # a failed write: stop the producer now (its reader thread, its handle)
+                close = getattr(blocks, "close", None)
+                if close is not None:
+                    close()
             for w in writes:
                 w.result()
             if len(reports) != len(plan.tiles):
@@ -526,5 +548,6 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
     """
     opts = opts or OrthoOptions()
     t_start = time.perf_counter()
-    ps = PreparedScene(image, model, dem, opts, geoid)
-    return write_output(ps.plan, out, opts, ps.compute(ps.plan.tiles, progress), t_start)
+    with DEVICE_LOCK:
+        ps = PreparedScene(image, model, dem, opts, geoid)
+        return write_output(ps.plan, out, opts, ps.compute(ps.plan.tiles, progress), t_start)
