@@ -347,3 +347,38 @@ def test_batch_output_is_the_file_of_the_ortho_command(scenes, tmp_path, monkeyp
                                   "dem.tif", "--out", str(tmp_path / "single.tif"), "--quiet"])
     assert r.exit_code == 0, r.output
     assert _sha(tmp_path / "single.tif") == _sha(tmp_path / "b" / "s1.tif")
+
+
+def test_external_scheduler_with_a_two_thread_worker(scenes, tmp_path):
+    """``--scheduler ADDRESS`` of a running cluster whose one worker has 2 threads: its tile
+    tasks (all scenes split) and whole jobs run one at a time on the device, the outputs are
+    still the bytes of ``ortho``; the thread count is pointed out."""
+    import logging
+
+    from distributed import LocalCluster
+
+    from orthorect.engine.ortho import OrthoOptions, orthorectify
+
+    root, refs = scenes
+    ref = {}
+    for name in refs:
+        d = root / "scenes" / name
+        p = tmp_path / "ref" / f"{name}.tif"
+        p.parent.mkdir(exist_ok=True)
+        orthorectify(d / "image.tif", d / "truth.json", d / "dem.tif", p, OrthoOptions(tile=64))
+        ref[name] = _sha(p)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
+                      silence_logs=logging.ERROR, dashboard_address=None) as cluster:
+        for extra in (["--split-mpx", "0", "--chunk-mpx", "0.012"], []):
+            out = tmp_path / f"out{len(extra)}"
+            r = CliRunner().invoke(main, ["batch", str(_manifest(root, "jobs-ext.csv")),
+                                          "--out-dir", str(out), "--tile", "64",
+                                          "--scheduler", cluster.scheduler_address, *extra])
+            assert r.exit_code == 1, r.output  # s2 is corrupt
+            assert "threads" in r.output and "--nthreads 1" in r.output
+            jobs = _by_id(_report(out))
+            assert "scheduler tcp://" in _report(out)["totals"]["execution"]
+            for name, sha in ref.items():
+                assert jobs[name]["status"] == "ok", jobs[name]["error"]
+                assert _sha(out / f"{name}.tif") == sha, (name, extra)
+            assert jobs[BAD]["status"] == "failed"
