@@ -42,7 +42,7 @@ class Grid:
         path = Path(path)
         try:
             with rasterio.open(path) as ds:
-                data = ds.read(band, masked=True).astype(np.float64).filled(np.nan)
+                data = _read_nan(ds, band)
                 crs = ds.crs
                 transform = ds.transform
         except rasterio.errors.RasterioIOError as exc:
@@ -78,19 +78,45 @@ class Grid:
         return np.where(inside, v, np.nan)
 
 
+def _read_nan(ds, band: int) -> np.ndarray:
+    """Band ``band`` of ``ds`` as float64 with NaN where it has no value (nodata, mask band,
+    alpha, +-inf), read straight into the float64 array: no masked-array copies, so a DEM of
+    N cells costs 8 N bytes (+ N for a mask band) at its peak, not 25 N."""
+    from rasterio.enums import MaskFlags
+
+    data = ds.read(band, out_dtype=np.float64)
+    flags = ds.mask_flag_enums[band - 1]
+    if MaskFlags.nodata in flags:
+        nd = ds.nodatavals[band - 1]
+        if nd is not None and not np.isnan(nd):
+            data[data == float(np.asarray(nd, dtype=ds.dtypes[band - 1]))] = np.nan
+    elif MaskFlags.all_valid not in flags:  # an internal mask band or an alpha band
+        data[ds.read_masks(band) == 0] = np.nan
+    data[np.isinf(data)] = np.nan
+    return data
+
+
+def _nan_range(a: np.ndarray) -> tuple[float, float]:
+    """(min, max) ignoring NaN, without copying ``a``; (nan, nan) when all NaN."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN: reported by the caller
+        return float(np.nanmin(a)), float(np.nanmax(a))
+
+
 class Dem:
     """Ellipsoidal heights from a DEM grid, optionally converted with a geoid grid."""
 
     def __init__(self, grid: Grid, geoid: Grid | None = None):
         self.grid = grid
         self.geoid = geoid
-        finite = np.isfinite(grid.data)
-        if not np.any(finite):
+        lo, hi = _nan_range(grid.data)
+        if not np.isfinite(lo):
             raise DemError(f"{grid.source}: the DEM holds no valid height")
-        lo, hi = float(np.min(grid.data[finite])), float(np.max(grid.data[finite]))
         if geoid is not None:
-            gf = geoid.data[np.isfinite(geoid.data)]
-            lo, hi = lo + float(gf.min()), hi + float(gf.max())
+            glo, ghi = _nan_range(geoid.data)
+            lo, hi = lo + glo, hi + ghi
         self.min_height, self.max_height = lo, hi
 
     @classmethod
@@ -111,8 +137,12 @@ class Dem:
         if getattr(self, "_max_slope", None) is None:
             z = self.grid.data
             dx_m, dy_m = self._cell_sides_m()
-            gx = np.nanmax(np.abs(np.diff(z, axis=1)), initial=0.0) / dx_m
-            gy = np.nanmax(np.abs(np.diff(z, axis=0)), initial=0.0) / dy_m
+            gx = gy = 0.0
+            for r0 in range(0, z.shape[0], 512):  # by row blocks: no scene-sized temporaries
+                blk = z[r0:r0 + 513]  # one row of overlap for the row differences
+                gx = max(gx, float(np.nanmax(np.abs(np.diff(blk[:512], axis=1)), initial=0.0)))
+                gy = max(gy, float(np.nanmax(np.abs(np.diff(blk, axis=0)), initial=0.0)))
+            gx, gy = gx / dx_m, gy / dy_m
             self._max_slope = float(np.hypot(gx, gy)) + (
                 1e-3 if self.geoid is not None else 0.0)  # geoid slopes are below 1e-3 m/m
         return self._max_slope

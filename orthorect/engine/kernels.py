@@ -118,10 +118,16 @@ class TileKernels:
                              rpc.line_scale, rpc.samp_scale, rpc.lat_scale, rpc.lon_scale,
                              rpc.h_scale, *np.asarray(rpc.bias, float).ravel()])
             self.rpc = (self._buf(coef), self._buf(norm))
-        z = np.ascontiguousarray(dem_values, dtype=np.float32)
+        z = np.asarray(dem_values)
         self.dem_shape = z.shape
-        self.dem_buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_ONLY
-                                 | cl.mem_flags.COPY_HOST_PTR, hostbuf=z)
+        # float32 on the device, copied by blocks of rows: no DEM-sized float32 copy on the host
+        self.dem_buf = cl.Buffer(self.eng.context, cl.mem_flags.READ_ONLY,
+                                 size=max(4, z.size * 4))
+        rows = max(1, (16 << 20) // max(1, 4 * z.shape[1])) if z.ndim == 2 else 1
+        for r0 in range(0, z.shape[0], rows):
+            part = np.ascontiguousarray(z[r0:r0 + rows], dtype=np.float32)
+            cl.enqueue_copy(self.eng.queue, self.dem_buf, part,
+                            dst_offset=r0 * z.shape[1] * 4, is_blocking=True)
         self.bicubic = bicubic
 
     def _buf(self, a: np.ndarray, dtype=np.float64):
