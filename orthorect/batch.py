@@ -556,6 +556,29 @@ def _job_progress(job_id: str, publish):
     return None
 
 
+TILE_TOPIC = "orthorect-tiles"
+
+
+def _worker_progress(job_id: str):
+    """In a Dask worker: a tile callback that logs ``(job, done, total)`` events on
+    :data:`TILE_TOPIC` (at most 5 a second, and the last), which the batch process draws."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return None
+    last = [0.0]
+
+    def publish(done: int, total: int) -> None:
+        now = time.monotonic()
+        if now - last[0] >= 0.2 or done == total:
+            last[0] = now
+            worker.log_event(TILE_TOPIC, {"job": job_id, "done": done, "total": total})
+
+    return publish
+
+
 def error_text(exc: BaseException) -> str:
     """``Type: message`` of an exception and of those it came from (GDAL's real reason is
     often in the chained one: "Read failed. See previous exception for details.")."""
@@ -643,7 +666,7 @@ def run_job(job: dict, progress=None) -> dict:
         from .engine.ortho import orthorectify
 
         fp = _begin(job)
-        cb = _kill_hook(job["out"]) or progress
+        cb = _kill_hook(job["out"]) or progress or _worker_progress(job["id"])
         rep = orthorectify(job["image"], _job_model(job), job["dem"], job["out"],
                            ortho_options(job["options"]), geoid=job["geoid"], progress=cb)
         _complete(job, rep, fp, res)
@@ -964,6 +987,9 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
             echo(f"dask workers with {sorted(threads_per_worker)} threads: each process "
                  "computes one scene at a time on its device (start workers with --nthreads 1 "
                  "and more processes instead)")
+        # tile progress of whole jobs running on the workers (split jobs report it here)
+        client.subscribe_topic(TILE_TOPIC, lambda event: progress.tile(
+            event[1]["job"], event[1]["done"], event[1]["total"]))
         sizes = [_source_px(j["image"]) for j in dicts]
         split = [i for i in range(len(dicts)) if sizes[i] and sizes[i] >= split_mpx * 1e6]
         whole = [i for i in range(len(dicts)) if i not in split]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -382,3 +383,22 @@ def test_external_scheduler_with_a_two_thread_worker(scenes, tmp_path):
                 assert jobs[name]["status"] == "ok", jobs[name]["error"]
                 assert _sha(out / f"{name}.tif") == sha, (name, extra)
             assert jobs[BAD]["status"] == "failed"
+
+
+def test_progress_shows_tiles_of_jobs_running_on_workers(scenes, tmp_path):
+    """Whole jobs on cluster workers report their tiles through Dask's event log; the batch
+    process draws them on its one progress line (split jobs report from the writer)."""
+    import io
+
+    from orthorect.batch import Progress, run_jobs
+
+    root, _ = scenes
+    jobs = [j for j in read_manifest(_manifest(root, "jobs-progress.csv"), tmp_path / "out",
+                                     {"tile": 64}) if Path(j.out).stem in ("s0", "s1")]
+    stream = io.StringIO()
+    bar = Progress(len(jobs), True, stream=stream)
+    res = run_jobs(jobs, workers=1, progress=bar, split_mpx=1e12)
+    assert [r["status"] for r in res] == ["ok", "ok"]
+    text = stream.getvalue()
+    assert "2/2 jobs" in text
+    assert re.search(r"s[01]\.tif: tile \d+/\d+", text), text[-500:]
