@@ -208,3 +208,38 @@ def test_corrupt_image_is_named(tmp_path):
     (folder / "scene.tif").write_bytes(b"II*\x00garbage")
     with pytest.raises(SceneError, match=r"scene\.tif: the product's image does not open"):
         read_zy3(folder)
+
+
+def test_prefixed_names_no_count_line_no_mounting_file(tmp_path, caplog):
+    """Variants seen in public copies of this product: every file name prefixed
+    (``1777_DX_ZY3_NAD_att.txt``, ``1777_NAD.cbr``, ``1777_NAD.txt``), a ``.cbr`` without its count
+    line; and a folder without a mounting file (zero mounting, said in the log)."""
+    import logging
+
+    from orthorect.readers._conventions import forget
+
+    (tmp_path / "ref").mkdir()
+    ref = read_zy3(_folder(tmp_path / "ref"))
+    a = tmp_path / "a"
+    a.mkdir()
+    for name in AUX:
+        text = (ZY3 / name).read_text(encoding="utf-8")
+        if name == "NAD.cbr":
+            text = "\n".join(text.splitlines()[1:]) + "\n"  # no count line
+        (a / f"1777_{name}").write_text(text, encoding="utf-8")
+    forget()
+    with caplog.at_level(logging.INFO, logger="orthorect.readers"):
+        s = read_zy3(a)
+    assert np.array_equal(s.look_angles.psi_x, ref.look_angles.psi_x)
+    assert np.array_equal(s.line_time.times, ref.line_time.times)
+    assert s.mounting == ref.mounting
+    assert any("no detector count line" in r.getMessage() for r in caplog.records)
+    (a / "1777_NAD.txt").unlink()
+    with caplog.at_level(logging.INFO, logger="orthorect.readers"):
+        s = read_zy3(a)
+    assert s.mounting == ref.mounting  # the real product's angles are zero
+    assert any("no camera mounting file" in r.getMessage() for r in caplog.records)
+    (a / "x_FWD.txt").write_text("roll = 0\npitch = 0\nyaw = 0\n")
+    (a / "y_NAD.txt").write_text("roll = 0\npitch = 0\nyaw = 0\n")
+    with pytest.raises(SceneError, match="several camera mounting files: x_FWD.txt, y_NAD.txt"):
+        read_zy3(a)

@@ -26,9 +26,11 @@ is detector ``j`` of the ``.cbr`` file (the format note: the first image pixel i
 be narrower than the ``.cbr`` (the note says so): when the folder holds one image (``.tif`` /
 ``.jpg``) its size is the scene's, otherwise every detector and every imaging-time row is.
 
-Other cameras: the mounting file is ``NAD.txt``, else the one named like the ``.cbr``
-(``FWD.cbr`` + ``FWD.txt``); the sensor name (``ZY3-NAD``, ``-FWD``, ``-BWD``) comes from the
-attitude file's name.
+Other cameras and copies: the mounting file is ``NAD.txt``, else the one named like the ``.cbr``
+(``FWD.cbr`` + ``FWD.txt``, prefixed names too), else the one ``*NAD*`` / ``*FWD*`` / ``*BWD*``
+``.txt`` that is not an attitude, GPS, time, RPC or note file; with none, the mounting is zero
+(logged). A ``.cbr`` may lack its count line (logged). The sensor name (``ZY3-NAD``, ``-FWD``,
+``-BWD``) comes from the attitude file's name.
 
 Camera frame: the engine's camera looks along ``-z`` (``u = (-tan psi_y, tan psi_x, -1)``), ZY-3's
 along ``+z``. The mounting carries the extra half turn about the body y axis, so
@@ -268,11 +270,16 @@ def read_cbr(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if not lines:
         raise _fail(path, "count", "empty file")
     no, first = lines[0]
-    try:
-        count = int(first.split()[0])
-    except ValueError:
-        raise _fail(path, f"line {no} count", f"not an integer: {first.strip()!r}") from None
-    body = lines[1:]
+    if len(first.split()) == 3:  # no count line: the rows start at once (index Fx Fy)
+        body, count = lines, len(lines)
+        convention("zy3", f"{path.name} has no detector count line: every row is a detector")
+    else:
+        try:
+            count = int(first.split()[0])
+        except ValueError:
+            raise _fail(path, f"line {no} count",
+                        f"not an integer: {first.strip()!r}") from None
+        body = lines[1:]
     if count <= 0 or len(body) != count:
         raise _fail(path, "count", f"says {count} detectors, the file holds {len(body)}")
     fx, fy = np.empty(count), np.empty(count)
@@ -363,18 +370,18 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
     gps_path = _find(folder, "*_gps.txt", "GPS ephemeris")
     time_path = _find(folder, "*_imagingTime.txt", "imaging time")
     cbr_path = _find(folder, "*.cbr", "look angle (.cbr)")
-    # the mounting file: NAD.txt (nadir), else the one named like the .cbr (FWD.cbr, FWD.txt)
-    nad_path = folder / "NAD.txt"
-    if not nad_path.is_file():
-        nad_path = cbr_path.with_suffix(".txt")
-    if not nad_path.is_file():
-        nad_path = _find(folder, "NAD*.txt", "camera mounting (NAD.txt)")
+    nad_path = _mounting_file(folder, cbr_path)
 
     att_t, quats = read_attitude(att_path)
     gps_t, pos, vel = read_gps(gps_path)
     line_tc = read_imaging_time(time_path)
     fx, fy = read_cbr(cbr_path)
-    nad = read_mounting(nad_path)
+    if nad_path is None:
+        nad = Mounting(0.0, 0.0, 0.0)
+        convention("zy3", f"{folder}: no camera mounting file (NAD.txt): mounting angles taken "
+                          "as zero (as the product at hand has them)")
+    else:
+        nad = read_mounting(nad_path)
 
     lines = len(line_tc)
     if samples is None:
@@ -441,6 +448,26 @@ CONVENTIONS = (
 def _log_conventions() -> None:
     for text in CONVENTIONS:
         convention("zy3", text)
+
+
+_NOT_MOUNTING = re.compile(r"(_att|_gps|_imagingtime|rpc|说明|readme)", re.IGNORECASE)
+
+
+def _mounting_file(folder: Path, cbr_path: Path) -> Path | None:
+    """The camera mounting file: ``NAD.txt``, else the ``.txt`` named like the ``.cbr``
+    (``FWD.cbr`` + ``FWD.txt``, ``x_NAD.cbr`` + ``x_NAD.txt``), else the one ``*NAD*.txt`` /
+    ``*FWD*.txt`` / ``*BWD*.txt`` that is not an attitude, GPS, time, RPC or note file; None
+    when there is none; several candidates are an error."""
+    for p in (folder / "NAD.txt", cbr_path.with_suffix(".txt")):
+        if p.is_file():
+            return p
+    hits = sorted(p for p in folder.glob("*.txt") if p.is_file()
+                  and re.search(r"(NAD|FWD|BWD)", p.stem, re.IGNORECASE)
+                  and not _NOT_MOUNTING.search(p.name))
+    if len(hits) > 1:
+        raise SceneError(f"{folder}: several camera mounting files: "
+                         f"{', '.join(p.name for p in hits)}")
+    return hits[0] if hits else None
 
 
 def _sensor_name(att_path: Path) -> str:
