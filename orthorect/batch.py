@@ -163,6 +163,13 @@ class ManifestError(click.ClickException):
     exit_code = 2
 
 
+class ClusterError(click.ClickException):
+    """The cluster cannot be used (scheduler unreachable, LocalCluster did not start): nothing
+    ran (exit 2)."""
+
+    exit_code = 2
+
+
 # ---------------------------------------------------------------- option values
 
 def _bad(what: str, v: object) -> ValueError:
@@ -960,7 +967,10 @@ def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None 
 
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ClusterError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     else:
         import dask
 

@@ -402,3 +402,16 @@ def test_progress_shows_tiles_of_jobs_running_on_workers(scenes, tmp_path):
     text = stream.getvalue()
     assert "2/2 jobs" in text
     assert re.search(r"s[01]\.tif: tile \d+/\d+", text), text[-500:]
+
+
+def test_unreachable_scheduler_is_a_clear_error(scenes, tmp_path):
+    import dask
+
+    root, _ = scenes
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        r = CliRunner().invoke(main, ["batch", str(_manifest(root, "jobs-unreach.csv")),
+                                      "--out-dir", str(tmp_path / "o"), "--scheduler",
+                                      "tcp://127.0.0.1:1", "--quiet"])
+    assert r.exit_code == 2, r.output
+    assert "--scheduler tcp://127.0.0.1:1: cannot connect" in r.output
+    assert "Traceback" not in r.output and not (tmp_path / "o" / "s0.tif").exists()
