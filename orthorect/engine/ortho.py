@@ -179,17 +179,37 @@ def plan_output(model, dem: Dem, opts: OrthoOptions, size: tuple[int, int] | Non
 
 
 class _Source:
-    """Reads source windows (all bands) from the raw image, one handle per thread."""
+    """The raw image, read (all bands, by windows) in one reader thread of its own that lives as
+    long as the scene: the dataset is opened, read and closed in that thread, never torn down
+    while another thread writes the output (GDAL's shared block cache)."""
 
     def __init__(self, path: str):
         self.path = path
-        self._local = threading.local()
+        self._ds = None
+        self._pool: cf.ThreadPoolExecutor | None = None
 
-    def read(self, row0: int, col0: int, rows: int, cols: int) -> np.ndarray:
-        ds = getattr(self._local, "ds", None)
-        if ds is None:
-            ds = self._local.ds = rasterio.open(self.path)
-        return ds.read(window=Window(col0, row0, cols, rows))
+    def _read(self, row0: int, col0: int, rows: int, cols: int) -> np.ndarray:
+        if self._ds is None:
+            self._ds = rasterio.open(self.path)
+        return self._ds.read(window=Window(col0, row0, cols, rows))
+
+    def _close(self) -> None:
+        if self._ds is not None:
+            self._ds.close()
+            self._ds = None
+
+    def submit(self, row0: int, col0: int, rows: int, cols: int) -> cf.Future:
+        """Read a window in the reader thread (a future of the array)."""
+        if self._pool is None:
+            self._pool = cf.ThreadPoolExecutor(1, thread_name_prefix="orthorect-read")
+        return self._pool.submit(self._read, row0, col0, rows, cols)
+
+    def close(self) -> None:
+        """Close the dataset in its thread, then end the thread."""
+        if self._pool is not None:
+            self._pool.submit(self._close).result()
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
 
 def _grid_nodes(kern: TileKernels, geo: Geodesy, row0: int, col0: int, height: int,
@@ -431,23 +451,26 @@ class PreparedScene:
             block = to_dtype(vals, self.dtype, nodata).reshape(bands, hh, ww)
             return (r0, c0, hh, ww), block, tg.report
 
-        with cf.ThreadPoolExecutor(1) as reader:
-            pending = None
-            for done, tile in enumerate(tiles, start=1):
-                r0, c0, hh, ww = tile
-                cg = coarse_grids(self.geo, r0, c0, hh, ww)
-                tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile), self.margin)
-                fut = None
-                if tg.window is not None:
-                    a0, a1, b0, b1 = tg.window
-                    fut = reader.submit(self.source.read, a0, b0, a1 - a0, b1 - b0)
-                if pending is not None:
-                    yield finish(pending)
-                pending = (tile, tg, fut)
-                if progress is not None:
-                    progress(done, len(tiles))
+        pending = None
+        for done, tile in enumerate(tiles, start=1):
+            r0, c0, hh, ww = tile
+            cg = coarse_grids(self.geo, r0, c0, hh, ww)
+            tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile), self.margin)
+            fut = None
+            if tg.window is not None:
+                a0, a1, b0, b1 = tg.window
+                fut = self.source.submit(a0, b0, a1 - a0, b1 - b0)
             if pending is not None:
                 yield finish(pending)
+            pending = (tile, tg, fut)
+            if progress is not None:
+                progress(done, len(tiles))
+        if pending is not None:
+            yield finish(pending)
+
+    def close(self) -> None:
+        """End the source reader (its thread and dataset); the scene can compute again after."""
+        self.source.close()
 
 
 _PREPARED: dict[str, PreparedScene] = {}
@@ -465,14 +488,17 @@ def prepared(key: str, build) -> PreparedScene:
         ps = build()
     _PREPARED[key] = ps
     while len(_PREPARED) > PREPARED_MAX:
-        _PREPARED.pop(next(iter(_PREPARED)))
+        _PREPARED.pop(next(iter(_PREPARED))).close()
     return ps
 
 
 def forget_prepared(key: str) -> bool:
     """Drop this process's prepared scene ``key`` (its DEM and device buffers); True if held."""
     with DEVICE_LOCK:
-        return _PREPARED.pop(key, None) is not None
+        ps = _PREPARED.pop(key, None)
+        if ps is not None:
+            ps.close()
+        return ps is not None
 
 
 def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, blocks,
@@ -497,7 +523,7 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
                                                 window=Window(c0, r0, ww, hh)))
                     if len(writes) > 4:  # the writer keeps up; bound what waits for it
                         writes.pop(0).result()
-            finally:  # a failed write: stop the producer now (its reader thread, its handle)
+            finally:  # a failed write: stop the producer now
                 close = getattr(blocks, "close", None)
                 if close is not None:
                     close()
@@ -550,4 +576,7 @@ def orthorectify(image: str | os.PathLike, model: str | os.PathLike | SensorMode
     t_start = time.perf_counter()
     with DEVICE_LOCK:
         ps = PreparedScene(image, model, dem, opts, geoid)
-        return write_output(ps.plan, out, opts, ps.compute(ps.plan.tiles, progress), t_start)
+        try:
+            return write_output(ps.plan, out, opts, ps.compute(ps.plan.tiles, progress), t_start)
+        finally:  # after the writer is done: the reader's dataset closes in its own thread
+            ps.close()
