@@ -38,13 +38,10 @@ import os
 import re
 from datetime import datetime, timedelta
 from pathlib import Path
-from xml.etree.ElementTree import Element, ParseError
+from xml.etree.ElementTree import Element
 
 import numpy as np
-from defusedxml import DefusedXmlException
-from defusedxml import ElementTree as SafeET
 
-from ..errors import SceneError
 from ..scene import (
     Attitude,
     EarthOrientation,
@@ -56,49 +53,16 @@ from ..scene import (
     SceneModel,
 )
 from ._conventions import convention
+from ._xml import child as _child
+from ._xml import children as _children
+from ._xml import fail as _fail
+from ._xml import local as _local
+from ._xml import parse as _parse
 
-_XML_MAX_BYTES = 64 * 1024 * 1024
 ATTITUDE_SAMPLES = 2001  # samples of the attitude polynomials over OFFSET ± SCALE
 _TIME = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2}(?:\.\d*)?)Z?\s*$")
 
 __all__ = ["read_dimap_physical", "ATTITUDE_SAMPLES"]
-
-
-def _fail(path: Path, where: str, message: str) -> SceneError:
-    return SceneError(f"{path}: {where}: {message}")
-
-
-def _local(tag: object) -> str:
-    return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
-
-
-def _parse(path: Path) -> Element:
-    try:
-        size = path.stat().st_size
-        if size > _XML_MAX_BYTES:
-            raise SceneError(f"{path}: {size} bytes is too large for a DIMAP file")
-        data = path.read_bytes()
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    try:
-        return SafeET.fromstring(data, forbid_dtd=True, forbid_entities=True,
-                                 forbid_external=True)
-    except DefusedXmlException as exc:
-        raise SceneError(f"{path}: refused unsafe XML ({type(exc).__name__}: DTDs, entity "
-                         f"declarations and external references are not accepted)") from None
-    except ParseError as exc:
-        raise SceneError(f"{path}: not well-formed XML ({exc})") from None
-
-
-def _child(node: Element, name: str) -> Element | None:
-    for c in node:
-        if _local(c.tag) == name:
-            return c
-    return None
-
-
-def _children(node: Element, name: str) -> list[Element]:
-    return [c for c in node if _local(c.tag) == name]
 
 
 def _need(path: Path, node: Element, where: str, *names: str) -> Element:

@@ -98,7 +98,11 @@ from ..scene import (
     SceneModel,
 )
 from ._conventions import convention
-from .pleiades import _child, _children, _fail, _local, _parse
+from ._xml import child as _child
+from ._xml import children as _children
+from ._xml import fail as _fail
+from ._xml import local as _local
+from ._xml import parse as _parse
 from .spot5 import attitude_matrix, orbital_frame
 
 __all__ = ["read_spot5_dimap", "MAX_ATTITUDE_EXTRAPOLATION", "CONVENTIONS"]
