@@ -415,3 +415,37 @@ def test_unreachable_scheduler_is_a_clear_error(scenes, tmp_path):
     assert r.exit_code == 2, r.output
     assert "--scheduler tcp://127.0.0.1:1: cannot connect" in r.output
     assert "Traceback" not in r.output and not (tmp_path / "o" / "s0.tif").exists()
+
+
+def test_ctrl_c_stops_split_scenes_and_leaves_no_partial_output(scenes, tmp_path):
+    """SIGINT while split scenes are being written (1-tile tasks, so each scene takes a while):
+    the batch ends within seconds, no temporary output stays behind, every output present is
+    complete (it has its sidecar)."""
+    import signal
+    import time
+
+    root, _ = scenes
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "orthorect.cli", "batch",
+                          str(_manifest(root, "jobs-int.csv")), "--out-dir", str(out),
+                          "--workers", "1", "--split-mpx", "0", "--chunk-mpx", "0.0005",
+                          "--tile", "16", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    t0 = time.monotonic()
+    while not list(out.glob(".*.part-*")) and time.monotonic() - t0 < 60 and p.poll() is None:
+        time.sleep(0.05)
+    assert p.poll() is None, "the batch ended before it could be interrupted"
+    p.send_signal(signal.SIGINT)
+    t1 = time.monotonic()
+    try:
+        output, _ = p.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        raise AssertionError("the batch did not stop within 60 s of SIGINT") from None
+    assert p.returncode != 0, output
+    assert time.monotonic() - t1 < 30, "stopping took too long"
+    assert not list(out.glob(".*.part-*")), "a temporary output was left behind"
+    done = sorted(out.glob("s*.tif"))
+    assert len(done) < 4, "the interrupt came too late to test anything"
+    for f in done:
+        assert sidecar_path(f).exists(), f"{f.name} is there without its sidecar"
