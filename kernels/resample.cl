@@ -172,3 +172,25 @@ __kernel void resample(__global const float *src, int bands, int src_rows, int s
                        sample, dst, n, i, 3, 6, 2, src_nodata, has_src_nodata, dst_nodata);
     }
 }
+
+/* The resampled float32 values in the output's integer type, as orthorect.engine.resample.to_dtype
+ * does on the host: NaN and values equal to nodata -> nodata, else rounded to nearest (ties to
+ * even: rint) and clamped to the type's range. Runs on the device so that only the typed block
+ * comes back (1/4 of the bytes for uint8) and the conversion uses every core. */
+#define TO_INT(NAME, T, LO, HI)                                                            \
+    __kernel void NAME(__global const float *v, __global T *out, int n, double nodata) {  \
+        int i = get_global_id(0);                                                          \
+        if (i >= n) return;                                                                \
+        double x = (double)v[i];                                                           \
+        if (x != x || x == nodata) {                                                       \
+            out[i] = (T)nodata;                                                            \
+            return;                                                                        \
+        }                                                                                  \
+        out[i] = (T)fmin(fmax(rint(x), LO), HI);                                           \
+    }
+TO_INT(to_uint8, uchar, 0.0, 255.0)
+TO_INT(to_int8, char, -128.0, 127.0)
+TO_INT(to_uint16, ushort, 0.0, 65535.0)
+TO_INT(to_int16, short, -32768.0, 32767.0)
+TO_INT(to_uint32, uint, 0.0, 4294967295.0)
+TO_INT(to_int32, int, -2147483648.0, 2147483647.0)

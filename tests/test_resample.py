@@ -446,3 +446,31 @@ def test_resample_then_to_dtype_keeps_uint16(engine):
     assert out[0, 0] == 0 and out[0, 3] == 0
     assert out[0, 1] == src[0, 3, 4] and out[0, 4] == src[0, 0, 0]
     assert out[0, 2] != 0
+
+
+@pytest.mark.parametrize("dtype", sorted(rs.DEVICE_INT_TYPES))
+def test_device_integer_conversion_equals_to_dtype(engine, dtype):
+    """The to_<int> kernels give exactly what to_dtype gives on the host: ties to even, clamps,
+    NaN and nodata, every integer in range and the float32 values around the type's limits."""
+    import pyopencl as cl
+
+    from orthorect.engine.kernels import launch
+
+    info = np.iinfo(dtype)
+    lo, hi = float(info.min), float(info.max)
+    rng = np.random.default_rng(5)
+    edge = [lo, hi, lo - 0.5, hi + 0.5, lo - 1, hi + 1, lo + 0.5, hi - 0.5, -0.5, 0.5, 1.5, 2.5,
+            -1.5, -2.5, 3e38, -3e38, np.inf, -np.inf, np.nan, 0.49999997, 1e9, -1e9]
+    v = np.concatenate([np.array(edge, dtype=np.float32),
+                        rng.uniform(lo - 10, hi + 10, 20000).astype(np.float32),
+                        np.round(rng.uniform(lo, hi, 5000)).astype(np.float32) + 0.5])
+    for nodata in sorted({float(info.min), 0.0, float(info.max)}):
+        want = rs.to_dtype(v, dtype, nodata)
+        mf = cl.mem_flags
+        b_in = cl.Buffer(engine.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=v)
+        got = np.empty(v.size, dtype=dtype)
+        b_out = cl.Buffer(engine.context, mf.WRITE_ONLY, got.nbytes)
+        launch(engine, rs.DEVICE_INT_TYPES[dtype], v.size, b_in, b_out, np.int32(v.size),
+               np.float64(nodata))
+        cl.enqueue_copy(engine.queue, got, b_out)
+        np.testing.assert_array_equal(got, want, err_msg=f"{dtype} nodata {nodata}")

@@ -242,9 +242,14 @@ class TileKernels:
 
     def resample_buffer(self, coords_buf, n: int, src: np.ndarray, row0: int, col0: int,
                         img_lines: int, img_samples: int, method: int,
-                        src_nodata: float | None, dst_nodata: float) -> np.ndarray:
-        """resample.cl on device-resident coordinates: (bands, n) float32."""
+                        src_nodata: float | None, dst_nodata: float,
+                        out_dtype: str | None = None) -> np.ndarray:
+        """resample.cl on device-resident coordinates: (bands, n) float32, or ``out_dtype`` (an
+        integer type of :data:`~orthorect.engine.resample.DEVICE_INT_TYPES`) converted on the
+        device exactly as :func:`~orthorect.engine.resample.to_dtype` converts on the host."""
         import pyopencl as cl
+
+        from .resample import DEVICE_INT_TYPES
 
         src = np.ascontiguousarray(src, dtype=np.float32)
         bands, rows, cols = src.shape
@@ -258,6 +263,13 @@ class TileKernels:
                coords_buf, b_out, np.int32(n), np.int32(method),
                np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
                np.float32(dst_nodata))
+        if out_dtype is not None:
+            typed = np.empty((bands, n), dtype=out_dtype)
+            b_typed = cl.Buffer(self.eng.context, mf.WRITE_ONLY, max(typed.nbytes, 1))
+            launch(self.eng, DEVICE_INT_TYPES[out_dtype], bands * n, b_out, b_typed,
+                   np.int32(bands * n), np.float64(dst_nodata))
+            cl.enqueue_copy(self.eng.queue, typed, b_typed)
+            return typed
         cl.enqueue_copy(self.eng.queue, out, b_out)
         return out
 

@@ -434,22 +434,28 @@ class PreparedScene:
     def compute(self, tiles, progress=None):
         """``(tile, block, TileReport)`` for each of ``tiles`` in order; the source window of a
         tile is read in a thread while the tile before it is resampled."""
-        from .resample import to_dtype
+        from .resample import DEVICE_INT_TYPES, check_nodata, to_dtype
 
         kern, opts = self.kern, self.opts
         bands, nodata, size = self.bands, self.nodata, self.size
+        # integer outputs are converted on the device (same rule as to_dtype, tested equal)
+        on_device = self.dtype in DEVICE_INT_TYPES
+        if on_device:
+            check_nodata(np.dtype(self.dtype), nodata)
 
         def finish(job):
             (r0, c0, hh, ww), tg, fut = job
             data = fut.result() if fut is not None else None
             if data is None:
                 vals = np.full((bands, hh * ww), nodata, dtype=np.float32)
+                block = to_dtype(vals, self.dtype, nodata)
             else:
                 vals = kern.resample_buffer(tg.coords, hh * ww, data, tg.window[0],
                                             tg.window[2], size[0], size[1], self.code,
-                                            self.src_nodata, nodata)
-            block = to_dtype(vals, self.dtype, nodata).reshape(bands, hh, ww)
-            return (r0, c0, hh, ww), block, tg.report
+                                            self.src_nodata, nodata,
+                                            out_dtype=self.dtype if on_device else None)
+                block = vals if on_device else to_dtype(vals, self.dtype, nodata)
+            return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
 
         pending = None
         for done, tile in enumerate(tiles, start=1):

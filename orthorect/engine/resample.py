@@ -207,6 +207,18 @@ def resample(src: np.ndarray, row0: int, col0: int, img_lines: int, img_samples:
     return out.reshape((bands,) + coords.shape[:-1])
 
 
+DEVICE_INT_TYPES = {"uint8": "to_uint8", "int8": "to_int8", "uint16": "to_uint16",
+                    "int16": "to_int16", "uint32": "to_uint32", "int32": "to_int32"}
+
+
+def check_nodata(dt: np.dtype, nodata: float) -> None:
+    """``nodata`` must be an integer value of the integer dtype ``dt``."""
+    info = np.iinfo(dt)
+    if not (math.isfinite(nodata) and nodata == int(nodata)
+            and info.min <= int(nodata) <= info.max):
+        raise ValueError(f"nodata {nodata!r} is not a value of {dt}")
+
+
 def to_dtype(values: np.ndarray, dtype: npt.DTypeLike, nodata: float | None) -> np.ndarray:
     """Convert resampled float32 values to the image's dtype.
 
@@ -234,9 +246,7 @@ def to_dtype(values: np.ndarray, dtype: npt.DTypeLike, nodata: float | None) -> 
             raise ValueError(f"values hold NaN but {dt} has no nodata value to put there")
         mask = nan
     else:
-        if not (math.isfinite(nodata) and nodata == int(nodata)
-                and info.min <= int(nodata) <= info.max):
-            raise ValueError(f"nodata {nodata!r} is not a value of {dt}")
+        check_nodata(dt, nodata)
         mask = nan | (v == nodata)
     hi = float(info.max)
     if int(hi) > info.max:  # 64-bit maxima round up in float64
