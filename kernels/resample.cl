@@ -174,9 +174,11 @@ __kernel void resample(__global const float *src, int bands, int src_rows, int s
 }
 
 /* The resampled float32 values in the output's integer type, as orthorect.engine.resample.to_dtype
- * does on the host: NaN and values equal to nodata -> nodata, else rounded to nearest (ties to
- * even: rint) and clamped to the type's range. Runs on the device so that only the typed block
- * comes back (1/4 of the bytes for uint8) and the conversion uses every core. */
+ * does on the host: NaN and values equal to nodata -> nodata, else rounded to nearest with ties
+ * to even (rint) and clamped to the type's range. Runs on the device so that only the typed block
+ * comes back (1/4 of the bytes for uint8) and the conversion uses every core. Written without
+ * rint/fmin/fmax, which PoCL leaves as function calls (measured 3.3 ns/px with them): floor by
+ * truncation and a correction, then the tie (x + 0.5 an integer) sent to the even one. */
 #define TO_INT(NAME, T, LO, HI)                                                            \
     __kernel void NAME(__global const float *v, __global T *out, int n, double nodata) {  \
         int i = get_global_id(0);                                                          \
@@ -186,7 +188,18 @@ __kernel void resample(__global const float *src, int bands, int src_rows, int s
             out[i] = (T)nodata;                                                            \
             return;                                                                        \
         }                                                                                  \
-        out[i] = (T)fmin(fmax(rint(x), LO), HI);                                           \
+        long k;                                                                            \
+        if (x <= LO) {                                                                     \
+            k = (long)LO;                                                                  \
+        } else if (x >= HI) {                                                              \
+            k = (long)HI;                                                                  \
+        } else {                                                                           \
+            double f = x + 0.5; /* exact: x is a float32 value */                          \
+            k = (long)f;                                                                   \
+            if ((double)k > f) k -= 1;            /* floor of a negative f */              \
+            if ((double)k == f && (k & 1)) k -= 1; /* a tie: the even neighbour */         \
+        }                                                                                  \
+        out[i] = (T)k;                                                                     \
     }
 TO_INT(to_uint8, uchar, 0.0, 255.0)
 TO_INT(to_int8, char, -128.0, 127.0)
