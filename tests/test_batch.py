@@ -272,13 +272,10 @@ def _sha(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def test_split_scenes_as_tile_tasks_give_the_bytes_of_ortho(scenes, tmp_path, monkeypatch):
-    """Every scene split into tile tasks (64 px tiles, ~3 tiles per task) over 2 workers, one
-    worker killed in the middle of s3's tiles: each output is the very file one ``ortho`` with
-    the same options writes (SHA-256), written by the one assembling process."""
+def _tile64_refs(root: Path, refs: dict, tmp_path: Path) -> dict:
+    """SHA-256 of single-scene ``orthorectify`` outputs of the good scenes with 64 px tiles."""
     from orthorect.engine.ortho import OrthoOptions, orthorectify
 
-    root, refs = scenes
     ref = {}
     for name in refs:
         d = root / "scenes" / name
@@ -286,6 +283,15 @@ def test_split_scenes_as_tile_tasks_give_the_bytes_of_ortho(scenes, tmp_path, mo
         p.parent.mkdir(exist_ok=True)
         orthorectify(d / "image.tif", d / "truth.json", d / "dem.tif", p, OrthoOptions(tile=64))
         ref[name] = _sha(p)
+    return ref
+
+
+def test_split_scenes_as_tile_tasks_give_the_bytes_of_ortho(scenes, tmp_path, monkeypatch):
+    """Every scene split into tile tasks (64 px tiles, ~3 tiles per task) over 2 workers, one
+    worker killed in the middle of s3's tiles: each output is the very file one ``ortho`` with
+    the same options writes (SHA-256), written by the one assembling process."""
+    root, refs = scenes
+    ref = _tile64_refs(root, refs, tmp_path)
     out = tmp_path / "out"
     marker = tmp_path / "killed.txt"
     monkeypatch.setenv(KILL_ONCE_ENV, f"{marker}:s3.tif")
@@ -358,16 +364,8 @@ def test_external_scheduler_with_a_two_thread_worker(scenes, tmp_path):
 
     from distributed import LocalCluster
 
-    from orthorect.engine.ortho import OrthoOptions, orthorectify
-
     root, refs = scenes
-    ref = {}
-    for name in refs:
-        d = root / "scenes" / name
-        p = tmp_path / "ref" / f"{name}.tif"
-        p.parent.mkdir(exist_ok=True)
-        orthorectify(d / "image.tif", d / "truth.json", d / "dem.tif", p, OrthoOptions(tile=64))
-        ref[name] = _sha(p)
+    ref = _tile64_refs(root, refs, tmp_path)
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
                       silence_logs=logging.ERROR, dashboard_address=None) as cluster:
         for extra in (["--split-mpx", "0", "--chunk-mpx", "0.012"], []):
