@@ -25,11 +25,12 @@ RUN = r"""
 import json, resource, sys, time, warnings
 warnings.simplefilter("ignore")
 from orthorect.engine.device import get_engine
-from orthorect.engine.ortho import OrthoOptions, orthorectify
+from orthorect.open_model import open_model
+from orthorect.ortho import OrthoOptions, orthorectify
 d, mode, out = sys.argv[1], sys.argv[2], sys.argv[3]
 eng = get_engine()
 eng.timings = {}
-rep = orthorectify(f"{d}/image.tif", f"{d}/truth.json", f"{d}/dem.tif", out,
+rep = orthorectify(f"{d}/image.tif", open_model(f"{d}/truth.json"), f"{d}/dem.tif", out,
                    OrthoOptions(mode=mode, resampling="bilinear"))
 npx = rep["width"] * rep["height"]
 ks = sum(eng.timings.values())

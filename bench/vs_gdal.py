@@ -24,7 +24,7 @@ from pathlib import Path
 RUN = r"""
 import sys, warnings
 warnings.simplefilter("ignore")
-from orthorect.engine.ortho import OrthoOptions, orthorectify
+from orthorect.ortho import OrthoOptions, orthorectify
 from orthorect.rpc.read import read_rpc
 d, out = sys.argv[1], sys.argv[2]
 rpc = read_rpc(f"{d}/image_rpc.tif")
@@ -41,8 +41,8 @@ def main() -> None:
     import warnings
 
     warnings.simplefilter("ignore")
-    from orthorect.engine.ortho import OrthoOptions, plan_output
     from orthorect.model.sensor import SensorModel
+    from orthorect.ortho import OrthoOptions, plan_output
     from orthorect.rpc.fit import fit_rpc
     from orthorect.rpc.gdal import attach_rpc, gdalwarp_rpc
     from orthorect.scene import load

@@ -101,7 +101,7 @@ the scene is not one task but a plan task (the output grid, computed on a worker
 the prepared scene: tables and DEM on its device) and tile tasks of about ``--chunk-mpx`` output
 Mpx each (a run of consecutive tiles of the plan), spread over all workers; each worker prepares
 the scene once and keeps it for its next tile tasks. The blocks come back to the ``batch``
-process, whose one writer (:func:`~orthorect.engine.ortho.write_output`, the same code ``ortho``
+process, whose one writer (:func:`~orthorect.ortho.write_output`, the same code ``ortho``
 writes with) puts them into the temporary output in the plan's order and renames it when
 complete: no two processes ever write one file, and the file has the bytes a single ``ortho``
 writes (the grid-error sample pixels are seeded per tile, so a tile computes the same anywhere).
@@ -521,7 +521,7 @@ def sidecar_path(out: str | os.PathLike) -> Path:
 
 
 def ortho_options(options: dict):
-    from .engine.ortho import OrthoOptions
+    from .ortho import OrthoOptions
 
     o = options
     return OrthoOptions(crs=o["crs"], res=o["res"],
@@ -626,11 +626,9 @@ def _begin(job: dict) -> str:
 
 
 def _job_model(job: dict):
-    if job["rpc"] is not None:
-        from .rpc.read import read_rpc  # lazily: the RPC readers are optional
+    from .open_model import open_model
 
-        return read_rpc(job["image"] if job["rpc"] == "@image" else job["rpc"])
-    return job["model"]
+    return open_model(model=job["model"], rpc=job["rpc"], image=job["image"])
 
 
 def sha256_file(path: str | os.PathLike) -> str:
@@ -645,7 +643,7 @@ def _complete(job: dict, rep: dict, fp: str, res: dict) -> None:
     """The output is written: record it in the sidecar (size, mtime, shape, SHA-256)."""
     import rasterio
 
-    from .rasterio_io import atomic_path
+    from .io.raster import atomic_path
 
     out = Path(job["out"])
     st = out.stat()
@@ -670,7 +668,7 @@ def run_job(job: dict, progress=None) -> dict:
     res = _new_result(job)
     _quiet_warnings()
     try:
-        from .engine.ortho import orthorectify
+        from .ortho import orthorectify
 
         fp = _begin(job)
         cb = _kill_hook(job["out"]) or progress or _worker_progress(job["id"])
@@ -698,7 +696,7 @@ def _scene_key(job: dict) -> str:
 
 
 def _prepared(job: dict):
-    from .engine.ortho import PreparedScene, prepared
+    from .ortho import PreparedScene, prepared
 
     return prepared(_scene_key(job), lambda: PreparedScene(
         job["image"], _job_model(job), job["dem"], ortho_options(job["options"]),
@@ -707,7 +705,7 @@ def _prepared(job: dict):
 
 def plan_task(job: dict):
     """Worker task: prepare the scene (kept for its tile tasks) and return its output plan."""
-    from .engine.ortho import DEVICE_LOCK
+    from .ortho import DEVICE_LOCK
 
     _quiet_warnings()
     with DEVICE_LOCK:
@@ -717,7 +715,7 @@ def plan_task(job: dict):
 def tiles_task(job: dict, tiles: list, index: int = 0) -> list:
     """Worker task: ``(tile, block, TileReport)`` of each of ``tiles`` (a run of the plan's
     tiles), computed exactly as ``ortho`` computes them."""
-    from .engine.ortho import DEVICE_LOCK
+    from .ortho import DEVICE_LOCK
 
     _quiet_warnings()
     kill = _kill_hook(job["out"]) if index == 1 else None
@@ -729,7 +727,7 @@ def tiles_task(job: dict, tiles: list, index: int = 0) -> list:
 
 def forget_task(job: dict) -> bool:
     """Worker-side clean-up after a split scene: drop its prepared scene (DEM, device buffers)."""
-    from .engine.ortho import forget_prepared
+    from .ortho import forget_prepared
 
     return forget_prepared(_scene_key(job))
 
@@ -751,7 +749,7 @@ def run_split_job(client, job: dict, chunk_px: float = 4e6, progress=None, prior
 
     from distributed import as_completed
 
-    from .engine.ortho import write_output
+    from .ortho import write_output
 
     t0 = time.perf_counter()
     res = _new_result(job)
@@ -1095,7 +1093,7 @@ def markdown(report: dict) -> str:
 
 
 def write_report(report: dict, path: str | os.PathLike) -> Path:
-    from .rasterio_io import atomic_path
+    from .io.raster import atomic_path
 
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)

@@ -149,18 +149,20 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
     orthorect locate truth.json --to image --in ground.csv --out img.csv
     """
     from .dem import Dem
+    from .io.raster import atomic_path
     from .locate_csv import locate_table, read_table, write_table
-    from .rasterio_io import atomic_path
 
     if dem and height is not None:
         raise click.UsageError("give either --dem or --height, not both")
-    if use_rpc:
-        from .locate_csv import RpcLocator
-        from .rpc.read import read_rpc
+    from .open_model import open_model
 
-        m = RpcLocator(read_rpc(model), model, rpc_threshold, rpc_max_iterations)
+    if use_rpc:
+        import dataclasses
+
+        m = dataclasses.replace(open_model(rpc=model), tol_px=rpc_threshold,
+                                max_iter=rpc_max_iterations)
     else:
-        m = _load_model(model)
+        m = open_model(model=model)
     if corners:
         if to != "ground":
             raise click.UsageError("--corners goes with --to ground")
@@ -255,14 +257,12 @@ def ortho(image, model, rpc, dem, geoid, out, crs, res, bounds, resampling, mode
     orthorect ortho image.tif --model scene.json --dem srtm.tif --geoid egm96_15.gtx \\
         --out ortho.tif --crs EPSG:32631 --res 2 --resampling bicubic --co COMPRESS=DEFLATE
     """
-    from .engine.ortho import OrthoOptions, orthorectify
+    from .open_model import open_model
+    from .ortho import OrthoOptions, orthorectify
 
     if (model is None) == (rpc is None):
         raise click.UsageError("give exactly one of --model MODEL and --rpc [RPCFILE]")
-    if rpc is not None:
-        from .rpc.read import read_rpc
-
-        model = read_rpc(image if rpc == "@image" else rpc)
+    model = open_model(model=model, rpc=rpc, image=image)
 
     opts = OrthoOptions(crs=crs, res=res, bounds=tuple(bounds) if bounds else None,
                         resampling=resampling, mode=mode, tolerance=tolerance, nodata=nodata,
@@ -279,7 +279,7 @@ def ortho(image, model, rpc, dem, geoid, out, crs, res, bounds, resampling, mode
             sys.stderr.flush()
     rep = orthorectify(image, model, dem, out, opts, geoid=geoid, progress=progress)
     if report:
-        from .rasterio_io import atomic_path
+        from .io.raster import atomic_path
 
         with atomic_path(report) as tmp:
             tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
@@ -305,7 +305,7 @@ def compare(ortho_path: str, reference: str, report: str | None) -> None:
                f"(rows {res['shift_rows_px']:+.4f}, cols {res['shift_cols_px']:+.4f}), "
                f"PSNR {res['psnr_db']:.2f} dB over {res['pixels']} px")
     if report:
-        from .rasterio_io import atomic_path
+        from .io.raster import atomic_path
 
         with atomic_path(report) as tmp:
             tmp.write_text(json.dumps(res, indent=1) + "\n", encoding="utf-8")
@@ -423,7 +423,7 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
     elif low.endswith((".tif", ".tiff")):
         if not image:
             raise click.UsageError("a GeoTIFF output needs --image (the raw image to tag)")
-        from .rasterio_io import atomic_path
+        from .io.raster import atomic_path
         from .rpc.gdal import attach_rpc
 
         with atomic_path(out) as tmp:
@@ -431,7 +431,7 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
     else:
         raise click.UsageError(f"--out {out!r}: use a .RPB, _RPC.TXT or .tif name")
     if report:
-        from .rasterio_io import atomic_path
+        from .io.raster import atomic_path
 
         with atomic_path(report) as tmp:
             tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")

@@ -212,8 +212,17 @@ def geodetic_to_ecef(lon_deg: np.ndarray, lat_deg: np.ndarray, h: np.ndarray) ->
 
 
 def ecef_to_geodetic(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Geodetic longitude, latitude (degrees) and height (m) of ECEF points ``(..., 3)``."""
-    lon, lat, h = erfa.gc2gd(1, np.asarray(xyz, dtype=np.float64))
+    """Geodetic longitude, latitude (degrees) and height (m) of ECEF points ``(..., 3)``;
+    NaN for points that are not finite (ERFA alone would give lon 0, lat 90 there)."""
+    xyz = np.asarray(xyz, dtype=np.float64)
+    bad = ~np.all(np.isfinite(xyz), axis=-1)
+    if np.any(bad):
+        xyz = np.where(bad[..., None], 0.0, xyz)
+        with np.errstate(invalid="ignore"):
+            lon, lat, h = erfa.gc2gd(1, xyz)
+        return (np.where(bad, np.nan, np.degrees(lon)), np.where(bad, np.nan, np.degrees(lat)),
+                np.where(bad, np.nan, h))
+    lon, lat, h = erfa.gc2gd(1, xyz)
     return np.degrees(lon), np.degrees(lat), h
 
 

@@ -15,10 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dem import Dem
-from .earth import ecef_to_geodetic, geodetic_to_ecef
 from .errors import OrthorectError
-from .model.locate import ground_at_height, image_from_ground, intersect_dem
-from .model.sensor import SensorModel
+from .geomodel import GeoModel
 
 
 class CsvError(OrthorectError, ValueError):
@@ -79,33 +77,25 @@ def _fmt(values: np.ndarray, ok: np.ndarray, digits: int) -> list[str]:
     return [f"{v:.{digits}f}" if good else "" for v, good in zip(values, ok, strict=True)]
 
 
-def inside_image(model: SensorModel, line: np.ndarray, sample: np.ndarray) -> np.ndarray:
-    """Within the pixel area of the image: ``-0.5 <= line <= lines - 0.5``, same for samples."""
-    with np.errstate(invalid="ignore"):
-        return ((line >= -0.5) & (line <= model.lines - 0.5)
-                & (sample >= -0.5) & (sample <= model.samples - 0.5))
-
-
-def to_ground(model: SensorModel, line: np.ndarray, sample: np.ndarray,
+def to_ground(model: GeoModel, line: np.ndarray, sample: np.ndarray,
               height: np.ndarray | None = None, dem: Dem | None = None
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """lon, lat, h and a validity mask for image points, at heights or on a DEM."""
-    ok = inside_image(model, line, sample) & np.isfinite(line) & np.isfinite(sample)
-    ok &= model.line_covered(np.where(ok, line, 0.0))
+    """lon, lat, h and a validity mask for image points, at heights or on a DEM; only the
+    points the model can locate (:meth:`~orthorect.geomodel.GeoModel.valid`) are located."""
+    ok = model.valid(line, sample) & np.isfinite(line) & np.isfinite(sample)
     lon = np.full(line.shape, np.nan)
     lat, h = lon.copy(), lon.copy()
     idx = np.flatnonzero(ok)
     if idx.size:
         if dem is not None:
-            p = intersect_dem(model, line[idx], sample[idx], dem)
+            lon[idx], lat[idx], h[idx] = model.to_ground_dem(line[idx], sample[idx], dem)
         else:
-            p = ground_at_height(model, line[idx], sample[idx], height[idx])
-        lon[idx], lat[idx], h[idx] = ecef_to_geodetic(p)
+            lon[idx], lat[idx], h[idx] = model.to_ground(line[idx], sample[idx], height[idx])
     ok &= np.isfinite(lon)
     return lon, lat, h, ok
 
 
-def to_image(model: SensorModel, lon: np.ndarray, lat: np.ndarray, h: np.ndarray
+def to_image(model: GeoModel, lon: np.ndarray, lat: np.ndarray, h: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """line, sample and a validity mask for ground points."""
     good = np.isfinite(lon) & np.isfinite(lat) & np.isfinite(h)
@@ -113,62 +103,24 @@ def to_image(model: SensorModel, lon: np.ndarray, lat: np.ndarray, h: np.ndarray
     sample = line.copy()
     idx = np.flatnonzero(good)
     if idx.size:
-        xyz = geodetic_to_ecef(lon[idx], lat[idx], h[idx])
-        line[idx], sample[idx] = image_from_ground(model, xyz)
-    ok = good & inside_image(model, line, sample) & np.isfinite(line)
-    ok &= model.line_covered(np.where(ok, line, 0.0))
+        line[idx], sample[idx] = model.to_image(lon[idx], lat[idx], h[idx])
+    ok = good & np.isfinite(line) & np.isfinite(sample)
+    ok &= model.valid(np.where(ok, line, 0.0), np.where(ok, sample, 0.0))
     return line, sample, ok
-
-
-class RpcLocator:
-    """An RPC behind the same interface as the rigorous model for ``locate`` (image size from
-    the image the RPC came from, when there is one; else twice the RPC's offsets)."""
-
-    def __init__(self, rpc, source: str, tol_px: float = 1e-8, max_iter: int = 50):
-        self.rpc, self.tol, self.max_iter = rpc, tol_px, max_iter
-        self.lines = int(round(2 * rpc.line_off + 1))
-        self.samples = int(round(2 * rpc.samp_off + 1))
-        try:
-            import rasterio
-
-            with rasterio.open(source) as ds:
-                self.lines, self.samples = ds.height, ds.width
-        except Exception:  # noqa: BLE001 - not an image: keep the RPC's own extent
-            pass
-
-    def to_ground(self, line, sample, height, dem):
-        from .rpc.model import localize_dem
-
-        ok = inside_image(self, line, sample)
-        if dem is not None:
-            lon, lat, h = localize_dem(self.rpc, line, sample, dem, max_iter=self.max_iter)
-        else:
-            lon, lat = self.rpc.localize(line, sample, height, tol_px=self.tol,
-                                         max_iter=max(self.max_iter, 20))
-            h = np.asarray(height, float)
-        ok &= np.isfinite(lon)
-        return lon, lat, h, ok
-
-    def to_image(self, lon, lat, h):
-        line, sample = self.rpc.project(lon, lat, h)
-        return line, sample, inside_image(self, line, sample) & np.isfinite(line)
 
 
 def locate_table(model, table: Table, to: str, height: float | None = None,
                  dem: Dem | None = None, geoid=None) -> int:
     """Fill the output columns of ``table`` in place; returns the number of points left empty.
 
-    ``model``: a SensorModel, or an :class:`RpcLocator`. ``geoid``: an
+    ``model``: any :class:`~orthorect.geomodel.GeoModel`. ``geoid``: an
     :class:`orthorect.dem.Grid` of undulations: heights in the table (in and out) are then
     orthometric, ``h_ellipsoidal = H + N(lon, lat)`` (N bilinear in the geoid grid); at a given
     height the point's own N is found by iterating (N varies by millimetres over the first
     guess's error).
     """
-    rpc = isinstance(model, RpcLocator)
-
     def ground(line, sample, h):
-        return (model.to_ground(line, sample, h, dem) if rpc
-                else to_ground(model, line, sample, h, dem))
+        return to_ground(model, line, sample, h, dem)
 
     def undulation(lon, lat):
         n = geoid.sample(lon, lat)
@@ -196,7 +148,7 @@ def locate_table(model, table: Table, to: str, height: float | None = None,
         lon, lat, h = table.column("lon"), table.column("lat"), table.column("height")
         if geoid is not None:
             h = h + geoid.sample(lon, lat)
-        line, sample, ok = model.to_image(lon, lat, h) if rpc else to_image(model, lon, lat, h)
+        line, sample, ok = to_image(model, lon, lat, h)
         table.set("line", _fmt(line, ok, 9))
         table.set("sample", _fmt(sample, ok, 9))
     return int(np.sum(~ok))

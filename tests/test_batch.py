@@ -32,7 +32,8 @@ BAD = "s2"  # its image.tif is truncated
 @pytest.fixture(scope="module")
 def scenes(tmp_path_factory):
     """5 small simulated scenes (s2 corrupt) and single-scene ortho references of the others."""
-    from orthorect.engine.ortho import OrthoOptions, orthorectify
+    from orthorect.open_model import open_model
+    from orthorect.ortho import OrthoOptions, orthorectify
     from orthorect.simulate import SimulationOptions, simulate
 
     root = tmp_path_factory.mktemp("batch")
@@ -47,7 +48,8 @@ def scenes(tmp_path_factory):
             continue
         ref = root / "ref" / f"{d.name}.tif"
         ref.parent.mkdir(exist_ok=True)
-        orthorectify(d / "image.tif", d / "truth.json", d / "dem.tif", ref, OrthoOptions())
+        orthorectify(d / "image.tif", open_model(d / "truth.json"),
+                     d / "dem.tif", ref, OrthoOptions())
         with rasterio.open(ref) as ds:
             refs[d.name] = (ds.read(), ds.transform, ds.crs)
     return root, refs
@@ -274,14 +276,16 @@ def _sha(path: Path) -> str:
 
 def _tile64_refs(root: Path, refs: dict, tmp_path: Path) -> dict:
     """SHA-256 of single-scene ``orthorectify`` outputs of the good scenes with 64 px tiles."""
-    from orthorect.engine.ortho import OrthoOptions, orthorectify
+    from orthorect.open_model import open_model
+    from orthorect.ortho import OrthoOptions, orthorectify
 
     ref = {}
     for name in refs:
         d = root / "scenes" / name
         p = tmp_path / "ref" / f"{name}.tif"
         p.parent.mkdir(exist_ok=True)
-        orthorectify(d / "image.tif", d / "truth.json", d / "dem.tif", p, OrthoOptions(tile=64))
+        orthorectify(d / "image.tif", open_model(d / "truth.json"),
+                     d / "dem.tif", p, OrthoOptions(tile=64))
         ref[name] = _sha(p)
     return ref
 
@@ -313,8 +317,8 @@ def test_split_scenes_as_tile_tasks_give_the_bytes_of_ortho(scenes, tmp_path, mo
 def test_rpc_jobs_whole_and_split_give_the_bytes_of_ortho(scenes, tmp_path):
     """An RPC scene (fitted to s0's rigorous model) in a manifest: in-process and as tile tasks
     on one worker, both the file ``ortho --rpc`` writes."""
-    from orthorect.engine.ortho import OrthoOptions, orthorectify
     from orthorect.model.sensor import SensorModel
+    from orthorect.ortho import OrthoOptions, orthorectify
     from orthorect.rpc.fit import fit_rpc
     from orthorect.rpc.read import read_rpc, write_rpb
     from orthorect.scene import load

@@ -9,11 +9,12 @@ from foreign_scenes import KINDS, make_scene
 from rasterio.warp import Resampling, calculate_default_transform, reproject
 
 from orthorect.engine.device import DeviceError, choose_device, list_devices
-from orthorect.engine.kernels import DeviceTables, inverse_points
-from orthorect.engine.ortho import OrthoOptions, orthorectify
+from orthorect.engine.inverse import DeviceTables, inverse_points
 from orthorect.model.locate import ground_at_height, image_from_ground
 from orthorect.model.sensor import SensorModel
 from orthorect.model.tables import TableModel
+from orthorect.open_model import open_model
+from orthorect.ortho import OrthoOptions, orthorectify
 from orthorect.scene import from_dict
 
 
@@ -66,8 +67,9 @@ def test_projected_dem_gives_the_same_ortho(simulated, tmp_path):
                        dtype="float32") as ds:
         ds.write(np.stack([ll, ss]))
     opts = OrthoOptions(crs=dst_crs, res=2.0)
-    a = orthorectify(tmp_path / "c.tif", out / "truth.json", src, tmp_path / "a.tif", opts)
-    b = orthorectify(tmp_path / "c.tif", out / "truth.json", tmp_path / "dem_utm.tif",
+    a = orthorectify(tmp_path / "c.tif", open_model(out / "truth.json"),
+                     src, tmp_path / "a.tif", opts)
+    b = orthorectify(tmp_path / "c.tif", open_model(out / "truth.json"), tmp_path / "dem_utm.tif",
                      tmp_path / "b.tif", OrthoOptions(crs=dst_crs, res=2.0,
                                                       bounds=tuple(a["bounds"])))
     assert (b["width"], b["height"]) == (a["width"], a["height"])

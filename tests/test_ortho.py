@@ -16,12 +16,16 @@ from scipy.interpolate import RegularGridInterpolator
 
 from orthorect.dem import Dem
 from orthorect.engine import reference_ortho as ref
-from orthorect.engine.kernels import DeviceTables, TileKernels
-from orthorect.engine.ortho import OrthoError, OrthoOptions, _grid_nodes, orthorectify
-from orthorect.engine.plan import Geodesy, PlanError, coarse_grids
+from orthorect.engine.grids import Geodesy, PlanError, coarse_grids
+from orthorect.engine.inverse import DeviceTables, RigorousDevice
+from orthorect.engine.tile import TileKernels
+from orthorect.geomodel import FootprintError
 from orthorect.model.locate import ground_at_height
 from orthorect.model.sensor import SensorModel
 from orthorect.model.tables import TableModel, Tables, detector_table, line_table
+from orthorect.open_model import open_model
+from orthorect.ortho import OrthoError, OrthoOptions, orthorectify
+from orthorect.ortho.tiles import grid_nodes
 from orthorect.scene import from_dict, load
 from orthorect.simulate.terrain import grid_for, terrain
 from orthorect.validate import compare
@@ -101,7 +105,7 @@ def test_coordinate_image_against_independent_inverse(foreign, mode, tol):
     x, y = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True).transform(lon, lat)
     res = 3.0
     bounds = (x[0] - 200 * res, y[0] - 150 * res, x[0] + 200 * res, y[0] + 150 * res)
-    rep = orthorectify(d / "coords.tif", d / "scene.json", d / "dem.tif", out,
+    rep = orthorectify(d / "coords.tif", open_model(d / "scene.json"), d / "dem.tif", out,
                        OrthoOptions(mode=mode, res=res, bounds=bounds, tile=128, crs=crs))
     # bounds snap outward to multiples of the resolution
     assert rep["width"] in (400, 401) and rep["height"] in (300, 301)
@@ -117,14 +121,14 @@ def test_kernels_against_numpy_twins(simulated):
     dem = Dem.open(out / "dem.tif")
     tm = TableModel(sm, Tables(line_table(sm, margin=64), detector_table(sm)))
     dev = DeviceTables.upload(tm)
-    from orthorect.engine.ortho import plan_output
+    from orthorect.ortho import plan_output
 
     grid = plan_output(sm, dem, OrthoOptions())
     geo = Geodesy(grid, dem)
     h, w = 72, 90
     cg = coarse_grids(geo, 20, 10, h, w)
     for bicubic in (False, True):
-        k = TileKernels(dev, dem.grid.data, bicubic=bicubic)
+        k = TileKernels(RigorousDevice(dev), dem.grid.data, bicubic=bicubic)
         buf, g = k.heights(cg, h, w)
         gr = ref.pixel_geodetic(cg, dem.grid.data, h, w, bicubic=bicubic)[..., 2]
         assert np.nanmax(np.abs(g - gr)) < 1e-8
@@ -133,7 +137,7 @@ def test_kernels_against_numpy_twins(simulated):
         cr = ref.ortho_exact(tm, cg, dem.grid.data, h, w, bicubic=bicubic)
         assert np.nanmax(np.abs(c - cr)) < 1e-6
     hs = np.linspace(np.nanmin(g) - 1, np.nanmax(g) + 1, 4)
-    nodes = _grid_nodes(k, geo, 20, 10, h, w, 16.0, hs)
+    nodes = grid_nodes(k, geo, 20, 10, h, w, 16.0, hs)
     cgd, start = k.grid(buf, h, w, nodes, 16.0, hs[0], hs[1] - hs[0], keep=True)
     cgr = ref.ortho_grid(g, nodes, 16.0, hs[0], hs[1] - hs[0])
     assert np.nanmax(np.abs(cgd - cgr)) < 1e-8
@@ -163,7 +167,7 @@ def test_dem_sampling_twin_against_scipy(simulated):
 def test_simulated_ortho_matches_texture(simulated, tmp_path, sensor):
     out = simulated(sensor, seed=1, lines=384, samples=384)
     ortho = tmp_path / "ortho.tif"
-    rep = orthorectify(out / "image.tif", out / "truth.json", out / "dem.tif", ortho)
+    rep = orthorectify(out / "image.tif", open_model(out / "truth.json"), out / "dem.tif", ortho)
     res = compare(str(ortho), str(out / "texture.tif"))
     print(sensor, res, rep["grid_error_max_px"])
     assert res["shift_px"] <= 0.05
@@ -198,9 +202,10 @@ def test_geoid_converts_orthometric_dem(simulated, tmp_path):
     with rasterio.open(tmp_path / "ortho_h.tif", "w", **prof) as ds:
         ds.write((z - n).astype(np.float32)[None])
     _coord_image(tmp_path / "c.tif", 128, 128)
-    a = orthorectify(tmp_path / "c.tif", out / "truth.json", out / "dem.tif", tmp_path / "a.tif",
+    a = orthorectify(tmp_path / "c.tif", open_model(out / "truth.json"),
+                     out / "dem.tif", tmp_path / "a.tif",
                      OrthoOptions(mode="exact"))
-    b = orthorectify(tmp_path / "c.tif", out / "truth.json", tmp_path / "ortho_h.tif",
+    b = orthorectify(tmp_path / "c.tif", open_model(out / "truth.json"), tmp_path / "ortho_h.tif",
                      tmp_path / "b.tif", OrthoOptions(mode="exact"), geoid=geoid)
     assert a["width"] == b["width"]
     with rasterio.open(tmp_path / "a.tif") as da, rasterio.open(tmp_path / "b.tif") as db:
@@ -214,10 +219,11 @@ def test_bad_inputs_fail_before_work(simulated, tmp_path):
     out = simulated("zy3-nadir", seed=2)
     _coord_image(tmp_path / "small.tif", 50, 50)
     with pytest.raises(OrthoError, match="image is 50 lines x 50 samples but the model"):
-        orthorectify(tmp_path / "small.tif", out / "truth.json", out / "dem.tif",
+        orthorectify(tmp_path / "small.tif", open_model(out / "truth.json"), out / "dem.tif",
                      tmp_path / "o.tif")
     with pytest.raises(PlanError, match="pyproj cannot parse"):
-        orthorectify(out / "image.tif", out / "truth.json", out / "dem.tif", tmp_path / "o.tif",
+        orthorectify(out / "image.tif", open_model(out / "truth.json"),
+                     out / "dem.tif", tmp_path / "o.tif",
                      OrthoOptions(crs="EPSG:99999999"))
     # a DEM that covers only a corner of the scene
     with rasterio.open(out / "dem.tif") as ds:
@@ -226,8 +232,8 @@ def test_bad_inputs_fail_before_work(simulated, tmp_path):
     prof.update(width=10, height=10)
     with rasterio.open(tmp_path / "tiny.tif", "w", **prof) as ds:
         ds.write(z[None, :10, :10])
-    with pytest.raises(OrthoError, match="does not cover the image footprint"):
-        orthorectify(out / "image.tif", out / "truth.json", tmp_path / "tiny.tif",
+    with pytest.raises(FootprintError, match="does not cover the image footprint"):
+        orthorectify(out / "image.tif", open_model(out / "truth.json"), tmp_path / "tiny.tif",
                      tmp_path / "o.tif")
     assert not (tmp_path / "o.tif").exists()
 
@@ -235,7 +241,9 @@ def test_bad_inputs_fail_before_work(simulated, tmp_path):
 def test_interrupted_run_leaves_no_output(simulated, tmp_path, monkeypatch):
     out = simulated("zy3-nadir", seed=2)
     calls = {"n": 0}
-    real = TileKernels.resample_buffer
+    from orthorect.ortho import prepared_scene as prepared_module
+
+    real = prepared_module.resample_coords
 
     def failing(*a, **k):
         calls["n"] += 1
@@ -243,9 +251,9 @@ def test_interrupted_run_leaves_no_output(simulated, tmp_path, monkeypatch):
             raise KeyboardInterrupt
         return real(*a, **k)
 
-    monkeypatch.setattr(TileKernels, "resample_buffer", failing)
+    monkeypatch.setattr(prepared_module, "resample_coords", failing)
     with pytest.raises(KeyboardInterrupt):
-        orthorectify(out / "image.tif", out / "truth.json", out / "dem.tif",
+        orthorectify(out / "image.tif", open_model(out / "truth.json"), out / "dem.tif",
                      tmp_path / "o.tif", OrthoOptions(tile=32))
     assert list(tmp_path.iterdir()) == []
 
@@ -260,7 +268,7 @@ def test_every_resampling_keeps_dtype_and_bands(simulated, tmp_path, method):
                        height=img.shape[0], count=3, dtype="uint16", nodata=0) as ds:
         ds.write(rgb)
     o = tmp_path / f"{method}.tif"
-    orthorectify(tmp_path / "rgb.tif", out / "truth.json", out / "dem.tif", o,
+    orthorectify(tmp_path / "rgb.tif", open_model(out / "truth.json"), out / "dem.tif", o,
                  OrthoOptions(resampling=method, creation_options={"COMPRESS": "DEFLATE"}))
     with rasterio.open(o) as ds:
         a = ds.read()

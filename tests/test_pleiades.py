@@ -21,9 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from orthorect.earth import ecef_to_geodetic as lonlat_from_ecef
 from orthorect.earth import geodetic_to_ecef
 from orthorect.errors import SceneError
-from orthorect.model.locate import ground_at_height, lonlat_from_ecef
+from orthorect.model.locate import ground_at_height
 from orthorect.model.sensor import SensorModel
 from orthorect.readers.pleiades import read_dimap_physical
 from orthorect.rpc.read import read_rpc

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from orthorect.earth import ecef_to_geodetic
+from orthorect.gcps import GcpError, GcpSet, read_gcps
 from orthorect.model.locate import ground_at_height, image_from_ground
 from orthorect.model.los import quaternion_matrix
 from orthorect.model.sensor import SensorModel
 from orthorect.refine import qde as Q
 from orthorect.refine.baselines import ridge_parameters
-from orthorect.refine.gcps import GcpError, GcpSet, read_gcps
 from orthorect.scene import Attitude, Interpolation, load, save
 
 SENSOR = "spot5-hrs-fore"

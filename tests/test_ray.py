@@ -20,7 +20,7 @@ from affine import Affine
 
 from orthorect.dem import Dem, DemError, Grid
 from orthorect.engine.device import get_engine
-from orthorect.engine.kernels import DeviceTables, inverse_points
+from orthorect.engine.inverse import DeviceTables, inverse_points
 from orthorect.engine.ray import ecef_to_geodetic_device, intersect_dem_device, upload_dem
 from orthorect.model.locate import intersect_dem
 from orthorect.model.sensor import SensorModel

@@ -9,8 +9,8 @@ import pytest
 from click.testing import CliRunner
 
 from orthorect.cli import main
+from orthorect.gcps import GcpError, read_gcps, write_gcps
 from orthorect.model.sensor import SensorModel
-from orthorect.refine.gcps import GcpError, read_gcps, write_gcps
 from orthorect.refine.los import fit_los
 from orthorect.refine.report import point_report
 from orthorect.scene import load

@@ -28,6 +28,15 @@ def engine():
     return get_engine()   # a kernel that does not build is a failure, not a skip
 
 
+def _launch(engine, src, row0, col0, img_lines, img_samples, coords, code, src_nodata, nodata):
+    """The resample kernel as is (no window check), points uploaded here."""
+    from orthorect.engine.launch import const_buffer
+
+    pts = np.ascontiguousarray(coords, dtype=np.float64)
+    return rs.resample_coords(engine, const_buffer(engine, pts), pts.shape[0], src, row0, col0,
+                              img_lines, img_samples, code, src_nodata, nodata)
+
+
 def kernel(engine, src, coords, method, src_nodata=None, dst_nodata=ND, row0=0, col0=0,
            size=None):
     lines, samples = size or src.shape[1:]
@@ -117,7 +126,7 @@ def test_window_clamp_matches_twin(engine):
     coords = rng.uniform(5, 35, (2000, 2))
     win = np.ascontiguousarray(img[:, 10:30, 12:28])
     for method, code in rs.METHODS.items():
-        a = rs._launch(engine, win, 10, 12, 40, 40, coords, code, None, ND)
+        a = _launch(engine, win, 10, 12, 40, 40, coords, code, None, ND)
         b = twin(win, coords, method, row0=10, col0=12, size=(40, 40))
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-4)
 
@@ -175,7 +184,7 @@ def test_too_small_window_raises(engine, method, side):
     with pytest.raises(rs.WindowError, match=r"needs image lines .* source window holds"):
         kernel(engine, win, coords, method, row0=l0, col0=s0, size=(50, 50))
     # and the missing pixels were needed: run the kernel anyway (it clamps to the window)
-    clamped = rs._launch(engine, win, l0, s0, 50, 50, coords, rs.METHODS[method], None, ND)
+    clamped = _launch(engine, win, l0, s0, 50, 50, coords, rs.METHODS[method], None, ND)
     assert not np.array_equal(clamped, kernel(engine, img, coords, method))
 
 
@@ -454,7 +463,7 @@ def test_device_integer_conversion_equals_to_dtype(engine, dtype):
     NaN and nodata, every integer in range and the float32 values around the type's limits."""
     import pyopencl as cl
 
-    from orthorect.engine.kernels import launch
+    from orthorect.engine.launch import launch
 
     info = np.iinfo(dtype)
     lo, hi = float(info.min), float(info.max)

@@ -7,12 +7,14 @@ import pytest
 import rasterio
 
 from orthorect.dem import Dem
-from orthorect.engine.kernels import TileKernels
-from orthorect.engine.ortho import OrthoOptions, orthorectify, plan_output
-from orthorect.engine.plan import Geodesy, coarse_grids
+from orthorect.engine.device import get_engine
+from orthorect.engine.grids import Geodesy, coarse_grids
 from orthorect.engine.reference_ortho import pixel_geodetic
+from orthorect.engine.rpc import RpcDevice
+from orthorect.engine.tile import TileKernels
 from orthorect.model.locate import ground_at_height
 from orthorect.model.sensor import SensorModel
+from orthorect.ortho import OrthoOptions, orthorectify, plan_output
 from orthorect.rpc.fit import fit_rpc
 from orthorect.rpc.model import Rpc, RpcError
 from orthorect.scene import load
@@ -80,8 +82,8 @@ def test_rpc_kernel_against_numpy(smooth):
     grid = plan_output(model, dem, OrthoOptions())
     geo = Geodesy(grid, dem)
     cg = coarse_grids(geo, 30, 40, 80, 96)
-    k = TileKernels(None, dem.grid.data, rpc=rpc)
-    got = k.rpc_coords(cg, 80, 96)
+    k = TileKernels(RpcDevice.for_model(rpc, get_engine()), dem.grid.data)
+    got = k.exact(cg, 80, 96)
     g = pixel_geodetic(cg, dem.grid.data, 80, 96)
     pl, ps = rpc.project(g[..., 0], g[..., 1], g[..., 2])
     assert np.nanmax(np.abs(got[..., 0] - pl)) < 1e-8
@@ -116,7 +118,7 @@ def test_bad_rpc_coefficients():
 
 
 def test_bias_compensation_shift_and_affine():
-    from orthorect.refine.gcps import GcpSet
+    from orthorect.gcps import GcpSet
     from orthorect.rpc.bias import fit_bias
 
     rng = np.random.default_rng(4)

@@ -10,8 +10,8 @@ import shutil
 import numpy as np
 import rasterio
 
-from orthorect.engine.ortho import OrthoOptions, orthorectify
 from orthorect.model.sensor import SensorModel
+from orthorect.ortho import OrthoOptions, orthorectify
 from orthorect.rpc.fit import fit_rpc
 from orthorect.rpc.gdal import attach_rpc, gdalwarp_rpc
 from orthorect.scene import load

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dem import Dem, DemError
-from .kernels import DeviceTables
+from .inverse import DeviceTables
 
 _LOCAL = 64  # the global size is padded to a multiple of this (the kernels bounds-check)
 

@@ -11,7 +11,7 @@ import numpy as np
 from ..earth import geodetic_to_ecef
 from ..model.locate import image_from_ground
 from ..model.tables import TableModel
-from .plan import CoarseGrids
+from .grids import CoarseGrids
 
 
 def coarse_bilinear(g: np.ndarray, step: float, px: np.ndarray, py: np.ndarray) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from ..errors import OrthorectError
 from .device import Engine, get_engine
-from .kernels import launch
+from .launch import const_buffer, launch, read_back, work_buffer
 
 METHODS = {"nearest": 0, "bilinear": 1, "bicubic": 2, "lanczos": 3}
 
@@ -109,29 +109,30 @@ def source_window(coords: np.ndarray, method: str, img_lines: int,
     return l0, l1 + 1, s0, s1 + 1
 
 
-def _launch(eng: Engine, src: np.ndarray, row0: int, col0: int, img_lines: int,
-            img_samples: int, pts: np.ndarray, method: int, src_nodata: float | None,
-            dst_nodata: float) -> np.ndarray:
-    """Run the kernel as is (no window check): src (bands, rows, cols) float32 C-contiguous,
-    pts (n, 2) float64 C-contiguous -> (bands, n) float32."""
-    import pyopencl as cl
-
+def resample_coords(eng: Engine, coords_buf, n: int, src: np.ndarray, row0: int, col0: int,
+                    img_lines: int, img_samples: int, method: int, src_nodata: float | None,
+                    dst_nodata: float, out_dtype: str | None = None) -> np.ndarray:
+    """resample.cl at ``n`` coordinates already on the device (``coords_buf``, n x 2 doubles),
+    as is (no window check): ``(bands, n)`` float32, or ``out_dtype`` (an integer type of
+    :data:`DEVICE_INT_TYPES`) converted on the device exactly as :func:`to_dtype` converts on
+    the host."""
+    src = np.ascontiguousarray(src, dtype=np.float32)
     bands, rows, cols = src.shape
-    n = pts.shape[0]
-    out = np.empty((bands, n), dtype=np.float32)
     if n == 0:
-        return out
-    mf = cl.mem_flags
-    b_src = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=src)
-    b_pts = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pts)
-    b_out = cl.Buffer(eng.context, mf.WRITE_ONLY, out.nbytes)
+        return np.empty((bands, 0), dtype=out_dtype or np.float32)
+    b_out = work_buffer(eng, bands * n * 4)
     has_nd = src_nodata is not None
-    launch(eng, "resample", n, b_src, np.int32(bands), np.int32(rows), np.int32(cols),
-           np.int32(row0), np.int32(col0), np.int32(img_lines), np.int32(img_samples), b_pts,
-           b_out, np.int32(n), np.int32(method), np.float32(src_nodata if has_nd else 0.0),
-           np.int32(has_nd), np.float32(dst_nodata))
-    cl.enqueue_copy(eng.queue, out, b_out)
-    return out
+    launch(eng, "resample", n, const_buffer(eng, src, np.float32), np.int32(bands),
+           np.int32(rows), np.int32(cols), np.int32(row0), np.int32(col0),
+           np.int32(img_lines), np.int32(img_samples), coords_buf, b_out, np.int32(n),
+           np.int32(method), np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
+           np.float32(dst_nodata))
+    if out_dtype is None:
+        return read_back(eng, b_out, (bands, n), np.float32)
+    b_typed = work_buffer(eng, bands * n * np.dtype(out_dtype).itemsize)
+    launch(eng, DEVICE_INT_TYPES[out_dtype], bands * n, b_out, b_typed, np.int32(bands * n),
+           np.float64(dst_nodata))
+    return read_back(eng, b_typed, (bands, n), out_dtype)
 
 
 def resample(src: np.ndarray, row0: int, col0: int, img_lines: int, img_samples: int,
@@ -201,9 +202,10 @@ def resample(src: np.ndarray, row0: int, col0: int, img_lines: int, img_samples:
                 f"{row0 + rows}) and samples [{col0}, {col0 + cols}); widen it by "
                 f"support_margin({method!r}) = {_MARGIN[method]} pixels around the points")
     eng = engine or get_engine()
-    src32 = np.ascontiguousarray(src, dtype=np.float32)
-    out = _launch(eng, src32, row0, col0, img_lines, img_samples, pts, code, src_nodata,
-                  dst_nodata)
+    n = pts.shape[0]
+    b_pts = const_buffer(eng, pts) if n else None
+    out = resample_coords(eng, b_pts, n, src, row0, col0, img_lines, img_samples, code,
+                          src_nodata, dst_nodata)
     return out.reshape((bands,) + coords.shape[:-1])
 
 

@@ -12,15 +12,31 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from ..earth import WGS84_A, WGS84_B, ecef_to_geodetic, geodetic_to_ecef, up_vector
-from .sensor import SensorModel
+from ..earth import WGS84_A, WGS84_B, ecef_to_geodetic, up_vector
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..dem import Dem
+
+
+class LineSensor(Protocol):
+    """What these algorithms need of a line sensor (Orekit Rugged's split of sensor and
+    intersection algorithm): the rigorous :class:`~orthorect.model.sensor.SensorModel` and its
+    table twin :class:`~orthorect.model.tables.TableModel` both offer it."""
+
+    lines: int
+    samples: int
+    covered_lines: tuple[float, float]
+
+    def los(self, line: np.ndarray, sample: np.ndarray, extrapolate: bool = False
+            ) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def camera_frame(self, line: np.ndarray, xyz: np.ndarray) -> np.ndarray: ...
+
+    def camera_direction(self, line: np.ndarray, sample: np.ndarray) -> np.ndarray: ...
 
 
 def ellipsoid_scale(position: np.ndarray, direction: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -64,7 +80,7 @@ def ray_at_height(position: np.ndarray, direction: np.ndarray, h: np.ndarray,
     return p, m
 
 
-def ground_at_height(model: SensorModel, line: np.ndarray, sample: np.ndarray, h: np.ndarray,
+def ground_at_height(model: LineSensor, line: np.ndarray, sample: np.ndarray, h: np.ndarray,
                      extrapolate: bool = False) -> np.ndarray:
     """ECEF ground point (m) of image points at geodetic height ``h`` (m above WGS84)."""
     s, v = model.los(line, sample, extrapolate=extrapolate)
@@ -72,7 +88,7 @@ def ground_at_height(model: SensorModel, line: np.ndarray, sample: np.ndarray, h
     return p
 
 
-def intersect_dem(model: SensorModel, line: np.ndarray, sample: np.ndarray, dem: Dem,
+def intersect_dem(model: LineSensor, line: np.ndarray, sample: np.ndarray, dem: Dem,
                   extrapolate: bool = False, chunk: int = 65536) -> np.ndarray:
     """ECEF point (m) where the lines of sight first meet the DEM surface; NaN where they miss.
 
@@ -161,7 +177,7 @@ def _tangents(d: np.ndarray) -> np.ndarray:
     return d[..., :2] / -d[..., 2:3]
 
 
-def angle_residual(model: SensorModel, line: np.ndarray, sample: np.ndarray,
+def angle_residual(model: LineSensor, line: np.ndarray, sample: np.ndarray,
                    xyz: np.ndarray) -> np.ndarray:
     """Residual of seed 000 eq. 13 in tangent form: direction to ``xyz`` minus look direction."""
     d = model.camera_frame(line, xyz)
@@ -169,7 +185,7 @@ def angle_residual(model: SensorModel, line: np.ndarray, sample: np.ndarray,
     return _tangents(d) - _tangents(u)
 
 
-def affine_guess(model: SensorModel) -> np.ndarray:
+def affine_guess(model: LineSensor) -> np.ndarray:
     """Least-squares affine map ``[x, y, z, 1] → (line, sample)`` of the scene (first guess).
 
     Fitted on a 9 × 9 grid of image points located at 0 m and 3000 m; cached on the model.
@@ -194,7 +210,7 @@ def affine_guess(model: SensorModel) -> np.ndarray:
     return model._affine_guess
 
 
-def image_from_ground(model: SensorModel, xyz: np.ndarray, tol: float = 1e-8,
+def image_from_ground(model: LineSensor, xyz: np.ndarray, tol: float = 1e-8,
                       max_iter: int = 30, guess: tuple[np.ndarray, np.ndarray] | None = None,
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Image coordinates ``(line, sample)`` of ECEF ground points: the inverse location.
@@ -241,12 +257,3 @@ def image_from_ground(model: SensorModel, xyz: np.ndarray, tol: float = 1e-8,
         done[act[conv | bad]] = True
     line[~done], sample[~done] = np.nan, np.nan
     return line.reshape(shape), sample.reshape(shape)
-
-
-def lonlat_from_ecef(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Geodetic longitude, latitude (degrees) and ellipsoidal height (m)."""
-    return ecef_to_geodetic(xyz)
-
-
-def ecef_from_lonlat(lon: np.ndarray, lat: np.ndarray, h: np.ndarray) -> np.ndarray:
-    return geodetic_to_ecef(lon, lat, h)

@@ -12,21 +12,26 @@ from functools import cached_property
 
 import numpy as np
 
-from ..earth import EarthRotation
+from ..earth import EarthRotation, ecef_to_geodetic, geodetic_to_ecef, up_vector
 from ..errors import OutOfRangeError
+from ..geomodel import GeoModel
 from ..scene import SceneModel
 from . import interp
+from .locate import ground_at_height, image_from_ground, intersect_dem
 from .los import line_time as _line_time
 from .los import look_direction, mounting_matrix, quaternion_matrix, time_line
 
 
-class SensorModel:
-    """A scene model ready to evaluate: lines of sight in ITRF for image points.
+class SensorModel(GeoModel):
+    """A scene model ready to evaluate: lines of sight in ITRF for image points; the rigorous
+    :class:`~orthorect.geomodel.GeoModel`.
 
     All methods are vectorised over numpy arrays of points. ``extrapolate=False`` (the default)
     raises :class:`~orthorect.errors.OutOfRangeError` naming the line and the covered range when
     a line's time is outside the attitude or ephemeris samples.
     """
+
+    kind = "rigorous"
 
     def __init__(self, scene: SceneModel):
         self.scene = scene
@@ -54,6 +59,10 @@ class SensorModel:
     @property
     def samples(self) -> int:
         return self.scene.samples
+
+    @property
+    def name(self) -> str:
+        return str(self.scene.source)
 
     def line_time(self, line: np.ndarray) -> np.ndarray:
         """Seed 000 eq. 1 (or the line-time table)."""
@@ -139,3 +148,74 @@ class SensorModel:
         s = self.position(t)
         r = self.camera_rotation(t)
         return np.einsum("...ji,...j->...i", r, xyz - s)
+
+    # -- the GeoModel interface ------------------------------------------------------------
+
+    def valid(self, line, sample) -> np.ndarray:
+        """Inside the image and within the time range the attitude and ephemeris cover."""
+        ok = super().valid(line, sample)
+        return ok & self.line_covered(np.where(ok, line, 0.0))
+
+    def to_ground(self, line, sample, h) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Eq. 11 then Newton on the height (:func:`~orthorect.model.locate.ground_at_height`)."""
+        line, sample, h = np.broadcast_arrays(np.asarray(line, np.float64),
+                                              np.asarray(sample, np.float64),
+                                              np.asarray(h, np.float64))
+        return ecef_to_geodetic(ground_at_height(self, line, sample, h))
+
+    def to_ground_dem(self, line, sample, dem, extrapolate: bool = False
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The first crossing of the ray with the DEM (:func:`~orthorect.model.locate.
+        intersect_dem`)."""
+        return ecef_to_geodetic(intersect_dem(self, line, sample, dem, extrapolate=extrapolate))
+
+    def to_image(self, lon, lat, h) -> tuple[np.ndarray, np.ndarray]:
+        """Newton on eq. 13's angles (:func:`~orthorect.model.locate.image_from_ground`)."""
+        return image_from_ground(self, geodetic_to_ecef(lon, lat, h))
+
+    def gsd(self, h: float = 0.0) -> tuple[float, float]:
+        """Across, along (m): ground distance between the centre pixel and its neighbours."""
+        lc, sc = (self.lines - 1) / 2.0, (self.samples - 1) / 2.0
+        q = ground_at_height(self, np.array([lc, lc + 1, lc]), np.array([sc, sc, sc + 1]),
+                             np.full(3, float(h)))
+        return float(np.linalg.norm(q[2] - q[0])), float(np.linalg.norm(q[1] - q[0]))
+
+    def describe(self, h: float = 0.0) -> dict:
+        """Sensor, epoch, times, attitude and ephemeris, view angles at the image centre."""
+        sc = self.scene
+        lc, scn = (self.lines - 1) / 2.0, (self.samples - 1) / 2.0
+        q = ground_at_height(self, np.array([lc, lc + 1, lc]), np.array([scn, scn, scn + 1]),
+                             np.full(3, float(h)))
+        s, v = self.los(np.array([lc]), np.array([scn]))
+        glon, glat, _ = ecef_to_geodetic(q[0])
+        up = up_vector(glon, glat)
+        incidence = _angle_deg(-v[0], up[0] if up.ndim > 1 else up)
+        off_nadir = _angle_deg(v[0], -s[0] / np.linalg.norm(s[0]))
+        # azimuth of the satellite seen from the ground point (clockwise from north)
+        lo, la = np.radians(glon), np.radians(glat)
+        east = np.array([-np.sin(lo), np.cos(lo), 0.0])
+        north = np.array([-np.sin(la) * np.cos(lo), -np.sin(la) * np.sin(lo), np.cos(la)])
+        azimuth = float(np.degrees(np.arctan2(-v[0] @ east, -v[0] @ north)) % 360)
+        t = self.line_time(np.array([0.0, self.lines - 1.0]))
+        return {
+            "sensor": sc.sensor,
+            "epoch": sc.epoch,
+            "time_first_line": float(t[0]),
+            "time_last_line": float(t[1]),
+            "duration_s": float(abs(t[1] - t[0])),
+            "covered_time": [float(self.t_first), float(self.t_last)],
+            "attitude": f"{sc.attitude.frame}, {len(sc.attitude.times)} samples, "
+                        f"{sc.attitude.interpolation.name}",
+            "ephemeris": f"{sc.ephemeris.frame}, {len(sc.ephemeris.times)} samples, "
+                         f"{sc.ephemeris.interpolation.name}",
+            "look_angles": sc.look_angles.kind,
+            "off_nadir_deg": off_nadir,
+            "incidence_deg": incidence,
+            "satellite_azimuth_deg": azimuth,
+            "satellite_height_km": float(ecef_to_geodetic(s[0])[2] / 1000.0),
+        }
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle between two vectors, accurate when small (atan2 of |a×b| and a·b)."""
+    return float(np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b))))

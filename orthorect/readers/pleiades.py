@@ -42,6 +42,11 @@ from xml.etree.ElementTree import Element
 
 import numpy as np
 
+from ..io.xml import child as _child
+from ..io.xml import children as _children
+from ..io.xml import fail as _fail
+from ..io.xml import local as _local
+from ..io.xml import parse as _parse
 from ..scene import (
     Attitude,
     EarthOrientation,
@@ -53,11 +58,6 @@ from ..scene import (
     SceneModel,
 )
 from ._conventions import convention
-from ._xml import child as _child
-from ._xml import children as _children
-from ._xml import fail as _fail
-from ._xml import local as _local
-from ._xml import parse as _parse
 
 ATTITUDE_SAMPLES = 2001  # samples of the attitude polynomials over OFFSET ± SCALE
 _TIME = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2}(?:\.\d*)?)Z?\s*$")

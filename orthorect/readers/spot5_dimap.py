@@ -85,6 +85,11 @@ from xml.etree.ElementTree import Element
 import numpy as np
 
 from ..errors import SceneError
+from ..io.xml import child as _child
+from ..io.xml import children as _children
+from ..io.xml import fail as _fail
+from ..io.xml import local as _local
+from ..io.xml import parse as _parse
 from ..model.interp import lagrange
 from ..model.los import matrix_quaternion
 from ..scene import (
@@ -98,11 +103,6 @@ from ..scene import (
     SceneModel,
 )
 from ._conventions import convention
-from ._xml import child as _child
-from ._xml import children as _children
-from ._xml import fail as _fail
-from ._xml import local as _local
-from ._xml import parse as _parse
 from .spot5 import attitude_matrix, orbital_frame
 
 __all__ = ["read_spot5_dimap", "MAX_ATTITUDE_EXTRAPOLATION", "CONVENTIONS"]

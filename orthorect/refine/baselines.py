@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..gcps import GcpSet
 from ..scene import SceneModel
-from .gcps import GcpSet
 from .qde import (
     MAX_ITER,
     MIN_POINTS,

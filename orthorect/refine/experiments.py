@@ -20,10 +20,10 @@ import numpy as np
 
 from ..dem import Dem
 from ..earth import ecef_to_geodetic, up_vector
+from ..gcps import GcpSet
 from ..model.locate import image_from_ground, intersect_dem
 from ..model.sensor import SensorModel
 from ..scene import load
-from .gcps import GcpSet
 from .intersect import forward_intersection
 from .los import fit_los
 from .report import point_report

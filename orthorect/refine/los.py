@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import OrthorectError
+from ..gcps import GcpSet
 from ..model.los import look_angles, look_direction
 from ..model.sensor import SensorModel
 from ..scene import Correction, LookAngles, SceneModel
-from .gcps import GcpSet
 
 METHODS = {"los-affine": 3, "los-shift": 1}
 

@@ -106,6 +106,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import OrthorectError
+from ..gcps import GcpError, GcpSet
 from ..model.los import line_time as _line_time
 from ..model.los import matrix_quaternion, mounting_matrix
 from ..model.los import time_line as _time_line
@@ -116,7 +117,6 @@ from ..scene import (
     LineTime,
     SceneModel,
 )
-from .gcps import GcpError, GcpSet
 
 GM = 3.986004418e14  # m³/s², WGS84
 OMEGA_EARTH = 7.292115e-5  # rad/s, WGS84

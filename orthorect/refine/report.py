@@ -13,9 +13,9 @@ import json
 import numpy as np
 
 from ..earth import up_vector
+from ..gcps import GcpSet
 from ..model.locate import ground_at_height, image_from_ground
 from ..model.sensor import SensorModel
-from .gcps import GcpSet
 
 
 def enu_errors(model: SensorModel, g: GcpSet) -> np.ndarray:

@@ -6,10 +6,10 @@ import json
 from pathlib import Path
 
 from ..dem import Grid
+from ..gcps import read_gcps
+from ..io.raster import atomic_path
 from ..model.sensor import SensorModel
-from ..rasterio_io import atomic_path
 from ..scene import load, save
-from .gcps import read_gcps
 from .report import markdown_table, point_report, residual_plot
 
 

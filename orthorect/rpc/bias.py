@@ -12,7 +12,7 @@ import copy
 
 import numpy as np
 
-from ..refine.gcps import GcpSet
+from ..gcps import GcpSet
 from .model import Rpc
 
 METHODS = {"shift": 1, "affine": 3}

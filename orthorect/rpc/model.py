@@ -11,11 +11,12 @@ Term order (RPC00B, ``L`` longitude, ``P`` latitude, ``H`` height, all normalise
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..errors import OrthorectError
+from ..geomodel import FootprintError, GeoModel, border_points, dem_bounds
 
 
 class RpcError(OrthorectError, ValueError):
@@ -33,8 +34,17 @@ def rpc_terms(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 
 @dataclass
-class Rpc:
-    """An RPC00B model (coefficients as in the files; image coordinates ours)."""
+class Rpc(GeoModel):
+    """An RPC00B model (coefficients as in the files; image coordinates ours): a
+    :class:`~orthorect.geomodel.GeoModel`.
+
+    ``size`` (lines, samples) is the image's when the RPC came with one (read from an image,
+    or set by the caller with :meth:`with_size`); without it the image is taken to span twice
+    the RPC's line and sample offsets. ``tol_px`` and ``max_iter`` are the image → ground
+    iteration's settings (GDAL's ``RPC_PIXEL_ERROR_THRESHOLD`` and ``RPC_MAX_ITERATIONS``).
+    """
+
+    kind = "rpc"
 
     line_num: np.ndarray
     line_den: np.ndarray
@@ -55,6 +65,9 @@ class Rpc:
     # image-space bias compensation (Grodecki & Dial 2003): line' = line + a0 + a1 line + a2
     # sample, sample' = sample + b0 + b1 line + b2 sample; rows (a, b)
     bias: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    size: tuple[int, int] | None = field(default=None, compare=False)
+    tol_px: float = field(default=1e-8, compare=False)
+    max_iter: int = field(default=50, compare=False)
 
     def __post_init__(self) -> None:
         self.bias = np.asarray(self.bias, dtype=np.float64).reshape(2, 3)
@@ -68,6 +81,56 @@ class Rpc:
             v = float(getattr(self, name))
             if not np.isfinite(v) or v == 0:
                 raise RpcError(f"{self.source}: {name} must be a non-zero number, got {v!r}")
+
+    # -- the GeoModel interface ------------------------------------------------------------
+
+    @property
+    def lines(self) -> int:
+        return self.size[0] if self.size else int(round(2 * self.line_off + 1))
+
+    @property
+    def samples(self) -> int:
+        return self.size[1] if self.size else int(round(2 * self.samp_off + 1))
+
+    @property
+    def name(self) -> str:
+        return self.source
+
+    def with_size(self, lines: int, samples: int) -> Rpc:
+        """A copy of this RPC for an image of ``lines`` x ``samples`` pixels."""
+        return replace(self, size=(int(lines), int(samples)))
+
+    def for_image(self, lines: int, samples: int) -> Rpc:
+        return self.with_size(lines, samples) if self.size is None else self
+
+    def to_ground(self, line, sample, h) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        lon, lat = self.localize(line, sample, h, tol_px=self.tol_px,
+                                 max_iter=max(self.max_iter, 20))
+        return lon, lat, np.broadcast_to(np.asarray(h, float), np.shape(lon)).copy()
+
+    def to_ground_dem(self, line, sample, dem, extrapolate: bool = False
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The height iterated from the DEM (:func:`localize_dem`); ``extrapolate`` is
+        meaningless for an RPC (it covers every line)."""
+        return localize_dem(self, line, sample, dem, max_iter=self.max_iter)
+
+    def to_image(self, lon, lat, h) -> tuple[np.ndarray, np.ndarray]:
+        return self.project(lon, lat, h)
+
+    def footprint(self, dem, n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+        """Image border on the DEM: the height iterated from the DEM's median, 8 times (a
+        border point on a steep slope may not converge the way :func:`localize_dem` asks)."""
+        ll, ss = border_points(self.lines, self.samples, n)
+        h = np.full(ll.size, float(np.nanmedian(dem.grid.data)))
+        for _ in range(8):
+            lon, lat = self.localize(ll, ss, h)
+            hn = dem.sample(lon, lat)
+            h = np.where(np.isfinite(hn), hn, h)
+        if not np.all(np.isfinite(dem.sample(lon, lat))):
+            w, s_, e, nn = dem_bounds(dem)
+            raise FootprintError(f"{dem.source}: the DEM does not cover the image footprint "
+                                 f"(DEM spans lon {w:.5f}..{e:.5f}, lat {s_:.5f}..{nn:.5f})")
+        return lon, lat
 
     # -- ground -> image -------------------------------------------------------------------
 

@@ -245,13 +245,14 @@ def read_gdal(path: PathType) -> Rpc:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
             with rasterio.open(p) as ds:
-                rpcs = ds.rpcs
+                rpcs, size = ds.rpcs, (ds.height, ds.width)
     except rasterio.errors.RasterioIOError as e:
         raise RpcError(f"{p}: GDAL cannot open it as a raster ({e})") from None
     if rpcs is None:
         raise RpcError(f"{p}: the raster has no RPC metadata (no RPC tags, no RPC domain, "
                        f"and GDAL found no .RPB / _RPC.TXT / RPC_*.XML sidecar)")
     rpc = rpc_from_rasterio(rpcs, str(p))
+    rpc.size = size  # the image the RPC came with
     return rpc
 
 
@@ -600,7 +601,7 @@ def write_rpc_json(rpc: Rpc, path: PathType) -> None:
                            "HEIGHT_OFF": rpc.h_off, "LINE_SCALE": rpc.line_scale,
                            "SAMP_SCALE": rpc.samp_scale, "LAT_SCALE": rpc.lat_scale,
                            "LONG_SCALE": rpc.lon_scale, "HEIGHT_SCALE": rpc.h_scale}}
-    from ..rasterio_io import atomic_path
+    from ..io.raster import atomic_path
 
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(d, indent=1) + "\n", encoding="utf-8")

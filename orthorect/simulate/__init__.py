@@ -22,10 +22,10 @@ import numpy as np
 
 from ..dem import Dem, Grid
 from ..earth import ecef_to_geodetic
+from ..io.raster import atomic_path, write_geotiff
 from ..model.locate import ground_at_height, intersect_dem
 from ..model.los import matrix_quaternion, quaternion_matrix
 from ..model.sensor import SensorModel
-from ..rasterio_io import atomic_path, write_geotiff
 from ..scene import SceneModel, save
 from . import sensors, terrain
 from .orbit import _rotvec_matrix, make_scene
@@ -121,7 +121,7 @@ def render(model: SensorModel, dem: Dem, tex: Grid, rows_per_chunk: int = 64) ->
     ss = np.arange(model.samples, dtype=np.float64)
     locate = lambda lg, sg: intersect_dem(model, lg, sg, dem)  # noqa: E731
     if model.lines * model.samples > KERNEL_RENDER_PIXELS:
-        from ..engine.kernels import DeviceTables
+        from ..engine.inverse import DeviceTables
         from ..engine.ray import intersect_dem_device
         from ..model.tables import TableModel
 

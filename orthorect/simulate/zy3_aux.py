@@ -86,9 +86,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
+from ..io.raster import atomic_path
 from ..model.los import focal_plane_vector, look_angles, mounting_matrix, table_vector
 from ..model.los import line_time as eval_line_time
-from ..rasterio_io import atomic_path
 from ..readers.zy3 import TIME_ORIGIN, camera_mounting
 from ..scene import Interpolation, Mounting, SceneModel
 

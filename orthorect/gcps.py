@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..earth import geodetic_to_ecef
-from ..errors import OrthorectError
+from .earth import geodetic_to_ecef
+from .errors import OrthorectError
 
 COLUMNS = ("id", "line", "sample", "lon", "lat", "height")
 ROLES = ("control", "check")

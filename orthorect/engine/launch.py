@@ -1,0 +1,57 @@
+"""Launching a kernel and making its buffers: the one place that talks to pyopencl's queue."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .device import Engine
+
+
+def launch(eng: Engine, name: str, n: int, *args) -> None:
+    """Run a 1-D per-item kernel over ``n`` items (the kernels ignore ids >= n).
+
+    On CPU devices work-groups of 128 items let PoCL vectorise across work-items (measured:
+    2x the throughput of the implementation's default choice); elsewhere the driver chooses.
+    """
+    import pyopencl as cl
+
+    local = None
+    if eng.device.type & cl.device_type.CPU:
+        local = (128,)
+        n = -(-n // 128) * 128
+    timings = eng.__dict__.get("timings")
+    if timings is None:
+        eng.kernel(name)(eng.queue, (max(n, 1),), local, *args)
+        return
+    eng.queue.finish()  # benchmarks: time each kernel alone (engine.timings = {})
+    t0 = time.perf_counter()
+    eng.kernel(name)(eng.queue, (max(n, 1),), local, *args)
+    eng.queue.finish()
+    timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+
+
+def const_buffer(eng: Engine, a: np.ndarray, dtype=np.float64):
+    """A read-only device copy of ``a`` (as ``dtype``, C order)."""
+    import pyopencl as cl
+
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return cl.Buffer(eng.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                     hostbuf=a)
+
+
+def work_buffer(eng: Engine, nbytes: int):
+    """A read-write device buffer of ``nbytes`` (at least 1)."""
+    import pyopencl as cl
+
+    return cl.Buffer(eng.context, cl.mem_flags.READ_WRITE, max(int(nbytes), 1))
+
+
+def read_back(eng: Engine, buf, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+    """The content of a device buffer as a host array of ``shape``."""
+    import pyopencl as cl
+
+    out = np.empty(shape, dtype=dtype)
+    cl.enqueue_copy(eng.queue, out, buf)
+    return out

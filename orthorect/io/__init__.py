@@ -1,0 +1,1 @@
+"""Input and output helpers: rasters (atomic writes), safe XML."""

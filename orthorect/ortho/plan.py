@@ -1,0 +1,76 @@
+"""Planning an output: its grid (CRS, resolution, bounds from the model's footprint) and what
+the one writer of the file needs (:class:`OutputPlan`)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pyproj import Transformer
+
+from ..dem import Dem
+from ..engine.grids import LONLAT, OutputGrid, default_resolution, parse_crs
+from ..geomodel import GeoModel
+from .options import OrthoError, OrthoOptions
+
+
+def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
+    """Output grid: CRS (utm by default), resolution (the GSD rounded), bounds (the image
+    footprint on the DEM)."""
+    lon, lat = model.footprint(dem)
+    crs = parse_crs(opts.crs, float(np.mean(lon)), float(np.mean(lat)))
+    if opts.res is not None:
+        if not opts.res > 0:
+            raise OrthoError(f"--res must be > 0, got {opts.res}")
+        res = float(opts.res)
+    else:
+        gx, gy = model.gsd(float(np.nanmedian(dem.grid.data)))
+        res = default_resolution(gx, gy)
+        if crs.is_geographic:
+            res = res / 111320.0
+    if opts.bounds is not None:
+        bounds = opts.bounds
+    else:
+        x, y = Transformer.from_crs(LONLAT, crs, always_xy=True).transform(lon, lat)
+        bounds = (float(np.min(x)), float(np.min(y)), float(np.max(x)), float(np.max(y)))
+    return OutputGrid.from_bounds(crs, bounds, res)
+
+
+@dataclass
+class OutputPlan:
+    """What the writer of an output needs (picklable: it travels from a worker to the writer)."""
+
+    profile: dict
+    tiles: list[tuple[int, int, int, int]]
+    crs: str
+    res: float
+    width: int
+    height: int
+    bounds: list[float]
+    meta: dict  # model, dem, device: the file's ORTHORECT tag
+
+    @classmethod
+    def build(cls, grid: OutputGrid, opts: OrthoOptions, bands: int, dtype: str,
+              nodata: float, meta: dict) -> OutputPlan:
+        """The GeoTIFF profile (tiled 512, BigTIFF if needed, then ``--co``) and the tiles."""
+        profile = {
+            "driver": "GTiff", "width": grid.width, "height": grid.height,
+            "count": bands, "dtype": dtype, "crs": grid.crs.to_wkt(),
+            "transform": grid.transform, "nodata": nodata, "tiled": True,
+            "blockxsize": 512, "blockysize": 512, "BIGTIFF": "IF_SAFER",
+        }
+        profile.update({k.lower() if k.lower() in ("compress", "tiled") else k: v
+                        for k, v in opts.creation_options.items()})
+        return cls(profile=profile, tiles=grid.tiles(opts.tile), crs=grid.crs.to_string(),
+                   res=grid.res, width=grid.width, height=grid.height,
+                   bounds=[grid.west, grid.north - grid.height * grid.res,
+                           grid.west + grid.width * grid.res, grid.north],
+                   meta=meta)
+
+
+def abs_path(path: str) -> str:
+    """A file path as the output's tag records it: absolute, so that ``ortho`` run from any
+    folder and ``batch`` (absolute paths) write the same bytes."""
+    return str(Path(path).resolve()) if path and os.path.exists(path) else path

@@ -1,0 +1,148 @@
+"""A scene ready to compute tiles in this process, and the per-process cache of them.
+
+Building a :class:`PreparedScene` costs the set-up of a whole ``ortho`` (the model's device
+twin, the DEM on the device, the output plan); a cluster worker keeps it for the scene's next
+tile tasks (:func:`prepared`).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import numpy as np
+import rasterio
+
+from ..dem import Dem
+from ..engine.device import get_engine
+from ..engine.grids import Geodesy, coarse_grids
+from ..engine.models import device_model
+from ..engine.resample import (
+    DEVICE_INT_TYPES,
+    METHODS,
+    check_nodata,
+    resample_coords,
+    support_margin,
+    to_dtype,
+)
+from ..engine.tile import TileKernels
+from ..geomodel import GeoModel
+from .options import MODES, OrthoError, OrthoOptions
+from .plan import OutputPlan, abs_path, plan_output
+from .source import Source
+from .tiles import tile_geometry, tile_rng
+
+
+def check_options(opts: OrthoOptions) -> None:
+    """Refuse unknown option values before any work, naming the option."""
+    if opts.mode not in MODES:
+        raise OrthoError(f"--mode must be grid or exact, got {opts.mode!r}")
+    if opts.resampling not in METHODS:
+        raise OrthoError(f"--resampling {opts.resampling!r}: expected one of "
+                         f"{list(METHODS)}")
+
+
+class PreparedScene:
+    """One scene ready to compute tiles in this process: the model's device twin and the DEM
+    on the device, the output grid and the source reader."""
+
+    def __init__(self, image: str | os.PathLike, model: GeoModel, dem: str | os.PathLike | Dem,
+                 opts: OrthoOptions, geoid: str | None = None):
+        check_options(opts)
+        self.opts = opts
+        d = self.dem = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
+        with rasterio.open(image) as src:
+            self.bands, self.dtype, self.src_nodata = src.count, src.dtypes[0], src.nodata
+            size = self.size = (src.height, src.width)
+        model = self.model = model.for_image(*size)
+        if size != (model.lines, model.samples):
+            raise OrthoError(f"{image}: image is {size[0]} lines x {size[1]} samples but "
+                             f"the model {model.name} says {model.lines} x {model.samples}")
+        eng = self.eng = get_engine(opts.device)
+        grid = self.grid = plan_output(model, d, opts)
+        self.kern = TileKernels(device_model(model, eng), d.grid.data,
+                                bicubic=opts.dem_bicubic, engine=eng)
+        nodata = opts.nodata
+        if nodata is None:
+            nodata = float("nan") if np.issubdtype(np.dtype(self.dtype), np.floating) else 0.0
+        self.nodata = nodata
+        self.geo = Geodesy(grid, d)
+        self.code = METHODS[opts.resampling]
+        self.margin = support_margin(opts.resampling) + 1
+        self.source = Source(str(image))
+        self.plan = OutputPlan.build(grid, opts, self.bands, self.dtype, nodata, meta={
+            "model": abs_path(model.name), "dem": abs_path(d.source), "device": eng.name})
+
+    def compute(self, tiles, progress=None):
+        """``(tile, block, TileReport)`` for each of ``tiles`` in order; the source window of a
+        tile is read in a thread while the tile before it is resampled."""
+        kern, opts = self.kern, self.opts
+        bands, nodata, size = self.bands, self.nodata, self.size
+        # integer outputs are converted on the device (same rule as to_dtype, tested equal)
+        on_device = self.dtype in DEVICE_INT_TYPES
+        if on_device:
+            check_nodata(np.dtype(self.dtype), nodata)
+
+        def finish(job):
+            (r0, c0, hh, ww), tg, fut = job
+            data = fut.result() if fut is not None else None
+            if data is None:
+                vals = np.full((bands, hh * ww), nodata, dtype=np.float32)
+                block = to_dtype(vals, self.dtype, nodata)
+            else:
+                vals = resample_coords(kern.eng, tg.coords, hh * ww, data, tg.window[0],
+                                       tg.window[2], size[0], size[1], self.code,
+                                       self.src_nodata, nodata,
+                                       out_dtype=self.dtype if on_device else None)
+                block = vals if on_device else to_dtype(vals, self.dtype, nodata)
+            return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
+
+        pending = None
+        for done, tile in enumerate(tiles, start=1):
+            r0, c0, hh, ww = tile
+            cg = coarse_grids(self.geo, r0, c0, hh, ww)
+            tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile), self.margin,
+                               size)
+            fut = None
+            if tg.window is not None:
+                a0, a1, b0, b1 = tg.window
+                fut = self.source.submit(a0, b0, a1 - a0, b1 - b0)
+            if pending is not None:
+                yield finish(pending)
+            pending = (tile, tg, fut)
+            if progress is not None:
+                progress(done, len(tiles))
+        if pending is not None:
+            yield finish(pending)
+
+    def close(self) -> None:
+        """End the source reader (its thread and dataset); the scene can compute again after."""
+        self.source.close()
+
+
+_PREPARED: dict[str, PreparedScene] = {}
+PREPARED_MAX = 4  # scenes kept per process (batch writes up to 4 split scenes at once)
+# one scene computes at a time per process: the OpenCL kernels of an Engine hold their
+# arguments, so two threads (a Dask worker with several threads) must not interleave them
+DEVICE_LOCK = threading.RLock()
+
+
+def prepared(key: str, build) -> PreparedScene:
+    """This process's :class:`PreparedScene` for ``key`` (``build()`` makes it the first time);
+    the last :data:`PREPARED_MAX` are kept. Call with :data:`DEVICE_LOCK` held."""
+    ps = _PREPARED.pop(key, None)
+    if ps is None:
+        ps = build()
+    _PREPARED[key] = ps
+    while len(_PREPARED) > PREPARED_MAX:
+        _PREPARED.pop(next(iter(_PREPARED))).close()
+    return ps
+
+
+def forget_prepared(key: str) -> bool:
+    """Drop this process's prepared scene ``key`` (its DEM and device buffers); True if held."""
+    with DEVICE_LOCK:
+        ps = _PREPARED.pop(key, None)
+        if ps is not None:
+            ps.close()
+        return ps is not None

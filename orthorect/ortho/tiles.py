@@ -1,0 +1,152 @@
+"""One output tile's geometry: the 3-D inverse grid with its measured error, or the exact
+inverse per pixel, and the source window the resampling reads.
+
+Per tile: the DEM height range under it (no pixel pass), grid nodes at K heights spanning it
+(exact inverse through the model's device twin), the grid's error measured against the exact
+inverse at ``error_samples`` random pixels and the grid refined until within ``tolerance``
+(height levels first, then the x, y step); exact mode runs the per-pixel kernel (from the grid's
+coordinates when the model iterates).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dem import Dem
+from ..engine.grids import CoarseGrids, Geodesy
+from ..engine.tile import TileKernels
+from .options import OrthoOptions
+
+
+@dataclass
+class TileReport:
+    row: int
+    col: int
+    height: int
+    width: int
+    grid_step: float | None = None
+    levels: int | None = None
+    err_max_px: float | None = None
+    err_rms_px: float | None = None
+
+
+@dataclass
+class TileGeometry:
+    """What a tile's resampling needs: coordinates on the device and the source window."""
+
+    coords: object | None  # device buffer (n x 2 doubles), None: the tile is all nodata
+    window: tuple[int, int, int, int] | None  # line0, line1, sample0, sample1 (half-open)
+    report: TileReport
+
+
+def grid_nodes(kern: TileKernels, geo: Geodesy, row0: int, col0: int, height: int,
+               width: int, step: float, heights: np.ndarray) -> np.ndarray:
+    """Exact inverse at the grid nodes: (K, gy, gx, 2) (line, sample)."""
+    gx = max(2, int(math.ceil((width - 1) / step)) + 1)
+    gy = max(2, int(math.ceil((height - 1) / step)) + 1)
+    jj, ii = np.meshgrid(np.arange(gx) * step, np.arange(gy) * step)
+    lon, lat = geo.lonlat(row0 + ii, col0 + jj)
+    return kern.model.nodes(lon[None], lat[None], heights[:, None, None])
+
+
+def dem_range(dem: Dem, cg: CoarseGrids, bicubic: bool) -> tuple[float, float] | None:
+    """Ellipsoidal height range under a tile from the DEM cells it covers (no pixel pass).
+
+    Bilinear values lie within their cells' values; bicubic may overshoot, so its range is
+    widened by 10 %. None when the tile has no DEM value.
+    """
+    z = dem.grid.data
+    r0 = max(0, int(np.floor(np.nanmin(cg.drow))) - 2)
+    r1 = min(z.shape[0], int(np.ceil(np.nanmax(cg.drow))) + 3)
+    c0 = max(0, int(np.floor(np.nanmin(cg.dcol))) - 2)
+    c1 = min(z.shape[1], int(np.ceil(np.nanmax(cg.dcol))) + 3)
+    if r1 <= r0 or c1 <= c0:
+        return None
+    w = z[r0:r1, c0:c1]
+    if not np.any(np.isfinite(w)):
+        return None
+    lo, hi = float(np.nanmin(w)), float(np.nanmax(w))
+    if bicubic:
+        pad = 0.1 * (hi - lo)
+        lo, hi = lo - pad, hi + pad
+    return lo + float(cg.geoid.min()) - 1.0, hi + float(cg.geoid.max()) + 1.0
+
+
+def source_window(nodes: np.ndarray, lines: int, samples: int, margin: int
+                  ) -> tuple[int, int, int, int] | None:
+    """Source window from the grid nodes (the interpolation stays within a few px of them)."""
+    ok = np.all(np.isfinite(nodes), axis=-1)
+    if not np.any(ok):
+        return None
+    ln, sn = nodes[..., 0][ok], nodes[..., 1][ok]
+    a0 = max(0, int(np.floor(ln.min())) - margin)
+    a1 = min(lines, int(np.ceil(ln.max())) + margin + 1)
+    b0 = max(0, int(np.floor(sn.min())) - margin)
+    b1 = min(samples, int(np.ceil(sn.max())) + margin + 1)
+    if a1 <= a0 or b1 <= b0:
+        return None
+    return a0, a1, b0, b1
+
+
+def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
+                  tile: tuple[int, int, int, int], opts: OrthoOptions, rng: np.random.Generator,
+                  margin: int, size: tuple[int, int]) -> TileGeometry:
+    """Source coordinates of every pixel of a tile, kept on the device, and the grid's error.
+
+    Grid mode: the 3-D grid is refined until its error, measured against the exact inverse at
+    ``opts.error_samples`` random pixels, is within ``opts.tolerance``. Exact mode: the exact
+    kernel per pixel (Newton from the grid's coordinates for models that iterate). ``size``:
+    the image's (lines, samples).
+    """
+    row0, col0, height, width = tile
+    rep = TileReport(row0, col0, height, width)
+    hr = dem_range(geo.dem, cg, opts.dem_bicubic)
+    if hr is None:
+        return TileGeometry(None, None, rep)
+    h0, h1 = hr
+    step = float(min(64, max(height, width) - 1 or 1))
+    levels = 2 if h1 - h0 < 50 else 3
+
+    def nodes_for() -> np.ndarray:
+        hs = np.linspace(h0, h1, levels)
+        return grid_nodes(kern, geo, row0, col0, height, width, step, hs)
+
+    nodes = nodes_for()
+    if opts.mode == "grid":
+        n = min(opts.error_samples, height * width)
+        idx = rng.choice(height * width, size=n, replace=False).astype(np.int32)
+        exact = kern.exact(cg, height, width, idx=idx)
+        ok = np.all(np.isfinite(exact), axis=1)
+        for _ in range(8):
+            got = kern.grid_at(cg, width, idx, nodes, step, h0, (h1 - h0) / (levels - 1))
+            e = np.hypot(*(got[ok] - exact[ok]).T) if np.any(ok) else np.zeros(1)
+            rep.grid_step, rep.levels = step, levels
+            rep.err_max_px = float(np.max(e))
+            rep.err_rms_px = float(np.sqrt(np.mean(e * e)))
+            if rep.err_max_px <= opts.tolerance or step <= 4:
+                break
+            # height levels are cheap, refine them first, then the x, y step
+            if levels < 5:
+                levels += 1
+            else:
+                step = max(4.0, step / 2)
+            nodes = nodes_for()
+    win = source_window(nodes, size[0], size[1], margin + 8)
+    if win is None:
+        return TileGeometry(None, None, rep)
+    if opts.mode == "exact" and not kern.model.newton:
+        return TileGeometry(kern.exact_buffer(cg, height, width), win, rep)
+    coords = kern.grid_buffer(cg, height, width, nodes, step, h0, (h1 - h0) / (levels - 1))
+    if opts.mode == "exact":
+        coords = kern.exact_buffer(cg, height, width, start=coords)
+    return TileGeometry(coords, win, rep)
+
+
+def tile_rng(tile: tuple[int, int, int, int]) -> np.random.Generator:
+    """The random pixels a tile's grid error is measured at: seeded by the tile's place only, so
+    a tile computes the same wherever and in whatever order it runs (tile tasks on a cluster
+    give the same bytes as one ``ortho``)."""
+    return np.random.default_rng([0, tile[0], tile[1]])
