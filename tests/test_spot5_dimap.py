@@ -30,12 +30,13 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from orthorect.cli import detect_product, main
+from orthorect.cli import main
 from orthorect.earth import ecef_to_geodetic, geodetic_to_ecef
 from orthorect.errors import SceneError
 from orthorect.model.locate import ground_at_height, image_from_ground
 from orthorect.model.sensor import SensorModel
 from orthorect.readers import _conventions
+from orthorect.readers.detect import detect_product
 from orthorect.readers.spot5_dimap import READER, read_spot5_dimap
 from orthorect.scene import load
 

@@ -1,0 +1,24 @@
+"""``orthorect compare``: geometric shift and PSNR against a reference."""
+
+from __future__ import annotations
+
+import click
+
+from .options import write_json
+
+
+@click.command()
+@click.argument("ortho_path", metavar="ORTHO", type=click.Path(exists=True, dir_okay=False))
+@click.argument("reference", type=click.Path(exists=True, dir_okay=False))
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Write the comparison (JSON) here.")
+def compare(ortho_path: str, reference: str, report: str | None) -> None:
+    """Geometric shift (phase correlation) and PSNR of ORTHO against a georeferenced REFERENCE."""
+    from ..validate import compare as run
+
+    res = run(ortho_path, reference)
+    click.echo(f"{ortho_path} vs {reference}: shift {res['shift_px']:.4f} px "
+               f"(rows {res['shift_rows_px']:+.4f}, cols {res['shift_cols_px']:+.4f}), "
+               f"PSNR {res['psnr_db']:.2f} dB over {res['pixels']} px")
+    if report:
+        write_json(report, res)

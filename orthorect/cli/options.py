@@ -1,0 +1,119 @@
+"""What the commands share: ``--co`` parsing, the ortho options, the progress line, JSON
+reports."""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+import time
+
+import click
+
+from ..ortho.options import DEM_RESAMPLING, MODES, RESAMPLING, parse_creation_options
+
+
+def parse_co(values, param_hint: str = "--co") -> dict:
+    """``--co KEY=VALUE`` items as a dict (keys upper-cased); a bad item is a usage error."""
+    try:
+        return parse_creation_options(list(values))
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint=param_hint) from None
+
+
+def ortho_options(defaults: bool = True):
+    """The ortho options of ``ortho`` (``defaults``: with the ortho defaults) and of ``batch``
+    (without: a value left out takes each job's own or the ortho default)."""
+
+    def d(value):
+        return value if defaults else None
+
+    opts = [
+        click.option("--crs", default=d("utm"), show_default=defaults,
+                     help="Output CRS: utm (zone of the scene centre) or anything pyproj "
+                          "parses."),
+        click.option("--res", type=float, default=None,
+                     help="Output resolution in CRS units (default: the GSD, rounded)."),
+        click.option("--bounds", type=float, nargs=4, default=None, metavar="W S E N",
+                     help="Output bounds in the output CRS (default: the footprint on the "
+                          "DEM)."),
+        click.option("--resampling", default=d("bilinear"), show_default=defaults,
+                     type=click.Choice(list(RESAMPLING))),
+        click.option("--mode", default=d("grid"), show_default=defaults,
+                     type=click.Choice(list(MODES)),
+                     help="grid: 3-D inverse grid with a measured error; exact: the exact "
+                          "inverse per pixel."),
+        click.option("--tolerance", default=d(0.01), show_default=defaults, type=float,
+                     help="Grid mode: largest interpolation error allowed (px), measured per "
+                          "tile."),
+        click.option("--nodata", type=float, default=None,
+                     help="Output nodata (default 0 for integers, NaN for floats)."),
+        click.option("--co", "co", multiple=True, metavar="KEY=VALUE",
+                     help="GeoTIFF creation option (repeatable), e.g. --co COMPRESS=DEFLATE."),
+        click.option("--cog", is_flag=True, default=False if defaults else None,
+                     help="Write a Cloud Optimized GeoTIFF."),
+        click.option("--tile", default=d(512), show_default=defaults,
+                     type=click.IntRange(16, 4096), help="Output tile size (px)."),
+        click.option("--dem-resampling", default=d("bilinear"), show_default=defaults,
+                     type=click.Choice(list(DEM_RESAMPLING))),
+        click.option("--device", default=None,
+                     help="OpenCL device: P:D or a name substring (default: "
+                          "ORTHORECT_DEVICE)."),
+    ]
+
+    def decorate(f):
+        for o in reversed(opts):
+            f = o(f)
+        return f
+
+    return decorate
+
+
+class ProgressLine:
+    """One line on a terminal, redrawn in place: ``label [#####.....] done/total unit`` and an
+    optional tail (what runs now). Thread-safe; draws at most every 0.1 s (and at the end)."""
+
+    def __init__(self, label: str, unit: str, total: int = 0, enabled: bool = True,
+                 stream=None):
+        self.label, self.unit, self.total = label, unit, total
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+        self.done = 0
+        self.extra = ""
+        self.tail = ""
+        self._last = 0.0
+        self._lock = threading.Lock()
+
+    def update(self, done: int, total: int | None = None, tail: str | None = None,
+               extra: str | None = None, force: bool = False) -> None:
+        with self._lock:
+            self.done = done
+            self.total = self.total if total is None else total
+            self.tail = self.tail if tail is None else tail
+            self.extra = self.extra if extra is None else extra
+            if force or self.done == self.total or time.monotonic() - self._last > 0.1:
+                self.draw()
+
+    def draw(self) -> None:
+        if not self.enabled:
+            return
+        self._last = time.monotonic()
+        width = 30
+        k = int(width * self.done / max(self.total, 1))
+        line = (f"{self.label} [{'#' * k}{'.' * (width - k)}] {self.done}/{self.total} "
+                f"{self.unit}{self.extra}{self.tail}")
+        self.stream.write(f"\r{line}\x1b[K")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def write_json(path: str, doc: dict) -> None:
+    """A JSON report, written whole or not at all."""
+    from ..io.raster import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")

@@ -1,0 +1,59 @@
+"""``orthorect rpc-fit``: an RPC00B fitted to a rigorous model."""
+
+from __future__ import annotations
+
+import click
+
+from .options import write_json
+
+
+@click.command("rpc-fit")
+@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
+              help="RPC file: .RPB, _RPC.TXT, or .tif (a copy of --image with RPC tags).")
+@click.option("--heights", nargs=2, type=float, default=None, metavar="MIN MAX",
+              help="Height range (m, ellipsoidal; default: the --dem range, else -100 3000).")
+@click.option("--dem", type=click.Path(exists=True, dir_okay=False), default=None)
+@click.option("--image", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="The raw image, for a GeoTIFF output.")
+@click.option("--report", type=click.Path(dir_okay=False), default=None,
+              help="Residuals at the fit grid and an independent check grid (JSON).")
+def rpc_fit(model, out, heights, dem, image, report) -> None:
+    """Fit a terrain-independent RPC00B to the rigorous MODEL."""
+    from ..rpc.fit import fit_rpc
+
+    if heights is None:
+        if dem:
+            from ..dem import Dem
+
+            d = Dem.open(dem)
+            heights = (d.min_height - 50.0, d.max_height + 50.0)
+        else:
+            heights = (-100.0, 3000.0)
+    from ..open_model import open_model
+
+    rpc, rep = fit_rpc(open_model(model=model), *heights)
+    low = str(out).lower()
+    if low.endswith(".rpb"):
+        from ..rpc.read import write_rpb
+
+        write_rpb(rpc, out)
+    elif low.endswith("_rpc.txt"):
+        from ..rpc.read import write_rpc_txt
+
+        write_rpc_txt(rpc, out)
+    elif low.endswith((".tif", ".tiff")):
+        if not image:
+            raise click.UsageError("a GeoTIFF output needs --image (the raw image to tag)")
+        from ..io.raster import atomic_path
+        from ..rpc.gdal import attach_rpc
+
+        with atomic_path(out) as tmp:
+            attach_rpc(image, tmp, rpc)
+    else:
+        raise click.UsageError(f"--out {out!r}: use a .RPB, _RPC.TXT or .tif name")
+    if report:
+        write_json(report, rep)
+    click.echo(f"RPC fitted over {heights[0]:g}..{heights[1]:g} m: fit grid max "
+               f"{rep['fit']['max_px']:.2e} px, check grid max {rep['check']['max_px']:.2e} px "
+               f"-> {out}")

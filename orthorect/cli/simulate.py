@@ -1,0 +1,71 @@
+"""``orthorect simulate``: a scene with known truth."""
+
+from __future__ import annotations
+
+import click
+
+
+@click.command()
+@click.argument("outdir", type=click.Path(file_okay=False))
+@click.option("--sensor", default="zy3-nadir", show_default=True,
+              type=click.Choice(["zy3-nadir", "zy3-fore", "zy3-aft", "spot5-hrs-fore",
+                                 "spot5-hrs-aft"]))
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--lines", default=512, show_default=True, type=click.IntRange(16, None))
+@click.option("--samples", default=512, show_default=True, type=click.IntRange(16, None))
+@click.option("--gcps", "n_gcps", default=30, show_default=True, type=click.IntRange(0, None),
+              help="Number of ground control + check points.")
+@click.option("--control", "n_control", default=6, show_default=True,
+              type=click.IntRange(0, None), help="How many of them are control points.")
+@click.option("--gcp-image-sigma", default=0.3, show_default=True, type=float,
+              help="Image measurement noise of the GCPs (px).")
+@click.option("--gcp-ground-sigma", default=0.5, show_default=True, type=float,
+              help="Survey noise of the GCPs (m, each axis).")
+@click.option("--relief", default=None, type=float,
+              help="Terrain relief in m (default: up to 2000 m, limited by the footprint).")
+@click.option("--lon", default=None, type=float, help="Target longitude (deg).")
+@click.option("--lat", default=None, type=float, help="Target latitude (deg).")
+@click.option("--dem-cell", default=None, type=float,
+              help="DEM cell size in m (default: 4 GSD, clipped to 8..30 m).")
+@click.option("--no-render", is_flag=True,
+              help="Procedural raw image instead of the rendered texture (benchmark scenes).")
+@click.option("--zy3-aux", "zy3_aux", default=None, type=click.Path(file_okay=False),
+              help="zy3-* sensors: also write the truth scene as ZY-3 auxiliary files "
+                   "(*_att.txt, *_gps.txt, *_imagingTime.txt, NAD.cbr, NAD.txt) into this "
+                   "folder, for 'orthorect import'.")
+def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gcps: int,
+             n_control: int, gcp_image_sigma: float, gcp_ground_sigma: float,
+             relief: float | None, lon: float | None, lat: float | None,
+             dem_cell: float | None, no_render: bool, zy3_aux: str | None) -> None:
+    """Simulate a scene with known truth into OUTDIR.
+
+    Writes scene.json (nominal model), truth.json (with injected errors), dem.tif, texture.tif,
+    image.tif and gcps.csv; with --zy3-aux DIR also truth.json as ZY-3 auxiliary files.
+    """
+    from ..simulate import SimulationOptions
+    from ..simulate import simulate as run
+
+    if zy3_aux is not None and not sensor.startswith("zy3-"):
+        raise click.UsageError(f"--zy3-aux writes ZY-3 auxiliary files: it needs a zy3-* "
+                               f"sensor, not {sensor}")
+    opts = SimulationOptions(sensor=sensor, seed=seed, lines=lines, samples=samples,
+                             n_gcps=n_gcps, n_control=n_control,
+                             gcp_image_sigma=gcp_image_sigma,
+                             gcp_ground_sigma=gcp_ground_sigma, relief=relief, lon=lon, lat=lat,
+                             dem_cell=dem_cell, render=not no_render)
+    summary = run(outdir, opts)
+    inj = summary["injected"]
+    click.echo(f"simulated {sensor} seed {seed}: {lines} x {samples} px, relief "
+               f"{summary['relief_m']:.0f} m, {summary['gcps']} GCPs -> {outdir}")
+    click.echo(f"injected: time offset {inj['time_offset'] * 1e3:+.3f} ms, attitude bias "
+               f"{[round(x * 1e6, 1) for x in inj['attitude_bias_rotvec']]} urad, mounting "
+               f"{ {k: round(v * 1e6, 1) for k, v in inj['mounting'].items()} } urad")
+    if zy3_aux is not None:
+        from pathlib import Path
+
+        from ..scene import load
+        from ..simulate.zy3_aux import write_zy3_aux
+
+        paths = write_zy3_aux(load(Path(outdir) / "truth.json"), zy3_aux)
+        names = ", ".join(p.name for p in paths.values())
+        click.echo(f"ZY-3 auxiliary files of truth.json ({names}) -> {zy3_aux}")
