@@ -18,6 +18,8 @@ Reports wall seconds, scenes/hour and Mpx/s (output pixels over the wall time) p
 (median of ``--repeat``); writes ``bench/results/batch.json`` (``--out``).
 
 Usage: python bench/batch.py [--sizes 2048,2560,...] [--repeat 1] [--variants ...]
+
+The measured tables and what they decided are in docs/batch.md.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 /* DEM sampling in the DEM's own grid: bilinear and bicubic (Keys, a = -0.5), nodata-aware.
- * numpy twin: orthorect.engine.reference.dem_sample. The DEM window is float32 with NaN for
+ * numpy twin: orthorect.engine.reference_ortho.dem_sample. The DEM window is float32 with NaN for
  * nodata; (row, col) are fractional cell coordinates, 0 at the centre of the first cell.
  * The geoid, when given, is added on the host to the coarse grid the kernels interpolate. */
 #include "common.h"

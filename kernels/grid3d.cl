@@ -4,7 +4,8 @@
  * ortho_grid:  the exact inverse sampled on a 3-D grid (tile x, tile y, K heights spanning the
  *              tile's DEM range), interpolated per pixel: bilinear in x, y and Lagrange through
  *              the K levels at the pixel's own DEM height.
- * numpy twins: orthorect.engine.reference.ortho_exact / ortho_grid. */
+ * numpy twins: orthorect.engine.reference_ortho.ortho_exact / ortho_grid; host wrapper:
+ * orthorect.engine.tile.TileKernels. */
 #include "common.h"
 
 /* all pixels of the tile, or only those listed in idx (n_idx > 0); Newton starts from

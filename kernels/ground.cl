@@ -1,5 +1,6 @@
 /* Output pixel -> geodetic -> ECEF, from coarse grids computed by pyproj on the host (the
- * kernels never call PROJ). numpy twin: orthorect.engine.reference.pixel_ground.
+ * kernels never call PROJ). numpy twin: orthorect.engine.reference_ortho.pixel_geodetic;
+ * host wrapper: orthorect.engine.tile.
  *
  * Coarse grids (rows x cols doubles, node (i, j) at tile pixel (j*step, i*step)): lon, lat
  * (degrees), the DEM cell coordinates drow, dcol of the same points (in the DEM window), and the

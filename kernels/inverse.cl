@@ -1,5 +1,6 @@
 /* Exact inverse location (ground -> image) on the line + detector tables.
- * numpy twin: orthorect.model.locate.image_from_ground on orthorect.model.tables.TableModel.
+ * numpy twin: orthorect.model.locate.image_from_ground on orthorect.model.tables.TableModel;
+ * host wrapper: orthorect.engine.inverse.
  * Newton on the two tangent residuals with a forward-difference 2x2 Jacobian (step 1e-3 px),
  * started from the scene's affine guess [x - c, y - c, z - c, 1] -> (line, sample). */
 #include "common.h"

@@ -1,5 +1,6 @@
 /* DEM-aware ray intersection (image -> ground) on the line + detector tables.
- * numpy twin: orthorect.model.locate.intersect_rays / intersect_dem on a TableModel.
+ * numpy twin: orthorect.model.locate.intersect_rays / intersect_dem on a TableModel;
+ * host wrapper: orthorect.engine.ray.
  *
  * One work-item per image point. The ray S(l) + m v, v = R(l) u(l, s) / |R(l) u(l, s)|, is
  * started where it crosses the geodetic height h_max + 1 and ends where it crosses h_min - 1

@@ -1,4 +1,5 @@
-/* RPC00B evaluation per output pixel (ground -> image), numpy twin: orthorect.rpc.model.Rpc.
+/* RPC00B evaluation per output pixel (ground -> image).
+ * numpy twin: orthorect.rpc.model.Rpc.project; host wrapper: orthorect.engine.rpc.
  * coefficients: 80 doubles (line num, line den, samp num, samp den, 20 each, RPC00B order),
  * norm: 16 doubles (line_off, samp_off, lat_off, lon_off, h_off, then the five scales, then
  * the bias compensation a0 a1 a2 b0 b1 b2: line' = line + a0 + a1 line + a2 sample, ...). */

@@ -25,6 +25,8 @@ WGS84_F = 1.0 / 298.257223563
 WGS84_B = WGS84_A * (1.0 - WGS84_F)
 ARCSEC = np.pi / (180.0 * 3600.0)
 DAY = 86400.0
+GM = 3.986004418e14  # m³/s², WGS84: Earth's gravitational constant (with its atmosphere)
+OMEGA_EARTH = 7.292115e-5  # rad/s, WGS84: Earth's nominal rotation rate
 
 
 # ----------------------------------------------------------------------------------------------
@@ -178,25 +180,25 @@ class EarthRotation:
         f = ((t - nodes[k]) / (nodes[k + 1] - nodes[k]))[..., None, None]
         return self._c2i[k] * (1.0 - f) + self._c2i[k + 1] * f
 
-    def matrix(self, t: np.ndarray) -> np.ndarray:
-        """``R_ITRF←J2000(t)`` as ``erfa.c2t06a`` defines it, shape ``t.shape + (3, 3)``."""
-        t = np.asarray(t, dtype=np.float64)
+    def _arguments(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``(tt1, tt2, ut1a, ut1b, xp, yp)`` at ``t``: the arguments of ``erfa.c2t06a``."""
         dut1, xp, yp = self.eop(t)
         u1, u2 = utc_parts(self.jd, t)
         ut1a, ut1b = erfa.utcut1(u1, u2, dut1)
         tt1, tt2 = tt_parts(self.jd, t)
+        return tt1, tt2, ut1a, ut1b, xp, yp
+
+    def matrix(self, t: np.ndarray) -> np.ndarray:
+        """``R_ITRF←J2000(t)`` as ``erfa.c2t06a`` defines it, shape ``t.shape + (3, 3)``."""
+        t = np.asarray(t, dtype=np.float64)
+        tt1, tt2, ut1a, ut1b, xp, yp = self._arguments(t)
         era = erfa.era00(ut1a, ut1b)
         rpom = erfa.pom00(xp, yp, erfa.sp00(tt1, tt2))
         return rpom @ _rot3(era) @ self.c2i(t)
 
     def exact(self, t: np.ndarray) -> np.ndarray:
         """``erfa.c2t06a`` called directly (slow: the full series at every time)."""
-        t = np.asarray(t, dtype=np.float64)
-        dut1, xp, yp = self.eop(t)
-        u1, u2 = utc_parts(self.jd, t)
-        ut1a, ut1b = erfa.utcut1(u1, u2, dut1)
-        tt1, tt2 = tt_parts(self.jd, t)
-        return erfa.c2t06a(tt1, tt2, ut1a, ut1b, xp, yp)
+        return erfa.c2t06a(*self._arguments(np.asarray(t, dtype=np.float64)))
 
 
 # ----------------------------------------------------------------------------------------------

@@ -133,7 +133,7 @@ def read_gcps(path: str | os.PathLike, lines: int | None = None, samples: int | 
 
 
 def write_gcps(path: str | os.PathLike, g: GcpSet) -> None:
-    from ..rasterio_io import atomic_path
+    from .io.raster import atomic_path
 
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)

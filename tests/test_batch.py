@@ -1,4 +1,7 @@
-"""orthorect batch: manifests, a LocalCluster with a corrupt scene and a killed worker, --resume."""
+"""orthorect batch: manifests, a LocalCluster with a corrupt scene and a killed worker, --resume.
+
+A worker is killed mid-scene by the test hook ``batch_kill.py`` (beside this file), preloaded
+into the Dask workers or running an in-process batch itself: the package has no test hook."""
 
 from __future__ import annotations
 
@@ -11,22 +14,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import dask
 import numpy as np
 import pytest
 import rasterio
 from click.testing import CliRunner
 
-from orthorect.batch import (
-    KILL_ONCE_ENV,
-    check_complete,
-    glob_jobs,
-    read_manifest,
-    sidecar_path,
-)
+from orthorect.batch import check_complete, glob_jobs, read_manifest, sidecar_path
 from orthorect.cli import main
 
 N_SCENES = 5
 BAD = "s2"  # its image.tif is truncated
+KILL_HOOK = Path(__file__).with_name("batch_kill.py")
+KILL_ONCE_ENV = "ORTHORECT_TEST_KILL_ONCE"  # read by the hook: MARKER:OUTNAME
 
 
 @pytest.fixture(scope="module")
@@ -88,6 +88,14 @@ def _by_id(rep: dict) -> dict:
     return {Path(r["out"]).stem: r for r in rep["jobs"]}
 
 
+def _invoke_killing_workers(monkeypatch, marker: Path, out_name: str, args: list[str]):
+    """``orthorect batch ARGS`` (a LocalCluster), the job writing ``out_name`` killing its
+    worker process (SIGKILL) in the middle of its scene, once (``marker`` says it happened)."""
+    monkeypatch.setenv(KILL_ONCE_ENV, f"{marker}:{out_name}")
+    with dask.config.set({"distributed.worker.preload": [str(KILL_HOOK)]}):
+        return CliRunner().invoke(main, ["batch", *args])
+
+
 def test_cluster_two_workers_corrupt_scene_fails_alone(scenes, tmp_path):
     root, refs = scenes
     out = tmp_path / "out"
@@ -115,9 +123,9 @@ def test_cluster_worker_killed_mid_run_is_retried(scenes, tmp_path, monkeypatch)
     out = tmp_path / "out"
     marker = tmp_path / "killed.txt"
     # the job writing s3.tif SIGKILLs its own worker process at its first tile, once
-    monkeypatch.setenv(KILL_ONCE_ENV, f"{marker}:s3.tif")
-    r = CliRunner().invoke(main, ["batch", str(_manifest(root)), "--out-dir", str(out),
-                                  "--workers", "2", "--retries", "2", "--quiet"])
+    r = _invoke_killing_workers(monkeypatch, marker, "s3.tif", [
+        str(_manifest(root)), "--out-dir", str(out), "--workers", "2", "--retries", "2",
+        "--quiet"])
     assert marker.exists(), "the kill hook did not fire"
     killed_pid = int(marker.read_text().split()[2])
     assert r.exit_code == 1, r.output  # s2 is still corrupt
@@ -132,12 +140,14 @@ def test_resume_after_interrupted_run_redoes_only_what_is_missing(scenes, tmp_pa
     out = tmp_path / "out"
     man = _manifest(root, "jobs-resume.csv")
     marker = tmp_path / "killed.txt"
-    # an in-process run killed (SIGKILL) in the middle of its 4th job, s3
+    # an in-process run killed (SIGKILL) in the middle of its 4th job, s3 (the hook runs the
+    # command in its own process)
     env = dict(os.environ, **{KILL_ONCE_ENV: f"{marker}:s3.tif"})
-    p = subprocess.run([sys.executable, "-m", "orthorect.cli", "batch", str(man), "--out-dir",
+    p = subprocess.run([sys.executable, str(KILL_HOOK), "batch", str(man), "--out-dir",
                         str(out), "--quiet"], env=env, capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == -9, p.stderr
+    assert marker.exists(), "the kill hook did not fire"
     assert (out / "s0.tif").exists() and (out / "s1.tif").exists()
     assert not (out / "s3.tif").exists() and not (out / "s4.tif").exists()
     assert list(out.glob(".s3.tif.part-*")), "the killed job left its temporary output"
@@ -298,10 +308,9 @@ def test_split_scenes_as_tile_tasks_give_the_bytes_of_ortho(scenes, tmp_path, mo
     ref = _tile64_refs(root, refs, tmp_path)
     out = tmp_path / "out"
     marker = tmp_path / "killed.txt"
-    monkeypatch.setenv(KILL_ONCE_ENV, f"{marker}:s3.tif")
-    r = CliRunner().invoke(main, ["batch", str(_manifest(root, "jobs-split.csv")),
-                                  "--out-dir", str(out), "--workers", "2", "--tile", "64",
-                                  "--split-mpx", "0", "--chunk-mpx", "0.012", "--quiet"])
+    r = _invoke_killing_workers(monkeypatch, marker, "s3.tif", [
+        str(_manifest(root, "jobs-split.csv")), "--out-dir", str(out), "--workers", "2",
+        "--tile", "64", "--split-mpx", "0", "--chunk-mpx", "0.012", "--quiet"])
     assert marker.exists(), "the kill hook did not fire"
     assert r.exit_code == 1, r.output
     jobs = _by_id(_report(out))
@@ -393,12 +402,13 @@ def test_progress_shows_tiles_of_jobs_running_on_workers(scenes, tmp_path):
     import io
 
     from orthorect.batch import Progress, run_jobs
+    from orthorect.cli.options import ProgressLine
 
     root, _ = scenes
     jobs = [j for j in read_manifest(_manifest(root, "jobs-progress.csv"), tmp_path / "out",
                                      {"tile": 64}) if Path(j.out).stem in ("s0", "s1")]
     stream = io.StringIO()
-    bar = Progress(len(jobs), True, stream=stream)
+    bar = Progress(len(jobs), ProgressLine("batch", "jobs", enabled=True, stream=stream))
     res = run_jobs(jobs, workers=1, progress=bar, split_mpx=1e12)
     assert [r["status"] for r in res] == ["ok", "ok"]
     text = stream.getvalue()
@@ -407,8 +417,6 @@ def test_progress_shows_tiles_of_jobs_running_on_workers(scenes, tmp_path):
 
 
 def test_unreachable_scheduler_is_a_clear_error(scenes, tmp_path):
-    import dask
-
     root, _ = scenes
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
         r = CliRunner().invoke(main, ["batch", str(_manifest(root, "jobs-unreach.csv")),

@@ -17,6 +17,7 @@ import pytest
 
 from orthorect.earth import ecef_to_geodetic
 from orthorect.gcps import GcpError, GcpSet, read_gcps
+from orthorect.geometry import matrix_quaternion, qmul, rotation_matrix, rotation_vector
 from orthorect.model.locate import ground_at_height, image_from_ground
 from orthorect.model.los import quaternion_matrix
 from orthorect.model.sensor import SensorModel
@@ -96,9 +97,9 @@ def test_quaternion_conventions():
     p /= np.linalg.norm(p, axis=1, keepdims=True)
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     # eq. 1 is the Hamilton product: R(p ⊗ q) = R(p) R(q) with eq. 2's R
-    np.testing.assert_allclose(quaternion_matrix(Q.qmul(p, q)),
+    np.testing.assert_allclose(quaternion_matrix(qmul(p, q)),
                                quaternion_matrix(p) @ quaternion_matrix(q), atol=1e-14)
-    np.testing.assert_allclose(Q.rotation_matrix(q), quaternion_matrix(q), atol=1e-15)
+    np.testing.assert_allclose(rotation_matrix(q), quaternion_matrix(q), atol=1e-15)
     # eq. 9 (second, legible form): Δq = ½ (−w·q_v, w1q0 − w2q3 + w3q2, w1q3 + w2q0 − w3q1,
     # −w1q2 + w2q1 + w3q0), then re-normalised
     w = rng.normal(scale=1e-3, size=(20, 3))
@@ -167,12 +168,12 @@ def _smooth_attitude(scene, t_ref: float, span: float = 10.0):
     model = SensorModel(scene)
     r0 = model.body_rotation(np.array(t_ref))
     ts = np.linspace(-0.5, 0.5, 11)
-    rv = Q._rotvec(np.einsum("ji,njk->nik", r0, model.body_rotation(ts + t_ref)))
+    rv = rotation_vector(np.einsum("ji,njk->nik", r0, model.body_rotation(ts + t_ref)))
     omega = np.linalg.lstsq(ts[:, None], rv, rcond=None)[0][0]
     tt = np.arange(-span, span + 1e-9, 0.05)
     out = scene.copy()
     out.attitude = Attitude("ITRF", tt + t_ref,
-                            Q.qde_quaternion(Q.matrix_quaternion(r0), omega, tt),
+                            Q.qde_quaternion(matrix_quaternion(r0), omega, tt),
                             Interpolation("slerp"))
     return out
 
@@ -368,11 +369,13 @@ def test_non_convergence_is_reported_not_returned(noisy):
 
 
 def test_spot5_experiment_tables_match_the_code(tmp_path):
-    """docs/experiments/spot5-qde.* are what `orthorect experiment spot5-qde` writes now."""
+    """docs/experiments/spot5-qde.* are what `bench/experiments.py spot5-qde` writes now."""
     import json
+    import runpy
     from pathlib import Path
 
-    from orthorect.refine.experiments import spot5_qde
+    spot5_qde = runpy.run_path(str(Path(__file__).parents[1] / "bench" / "experiments.py"))[
+        "spot5_qde"]
 
     committed = Path(__file__).parents[1] / "docs" / "experiments" / "spot5-qde.json"
     ref = json.loads(committed.read_text())

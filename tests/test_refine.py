@@ -153,6 +153,32 @@ def test_refine_cli_writes_model_report_plot(zy3, tmp_path):
     assert load(out).correction is not None
 
 
+def test_method_table_refuses_the_wrong_model_kind(zy3):
+    from orthorect.cli.refine import REFINE_METHODS
+    from orthorect.open_model import open_model
+    from orthorect.refine.errors import RefineError
+    from orthorect.refine.methods import METHODS, methods_for, refine
+    from orthorect.rpc.model import Rpc
+
+    assert REFINE_METHODS == list(METHODS)
+    assert methods_for("rpc") == ["shift", "affine"]
+    model = open_model(model=zy3 / "scene.json")
+    g = read_gcps(zy3 / "gcps.csv", model.lines, model.samples)
+    with pytest.raises(RefineError, match="'shift' applies to models of kind 'rpc', this one "
+                                          "is of kind 'rigorous'"):
+        refine(model, g, "shift")
+    rpc = Rpc(np.r_[0, 0, -1.0, np.zeros(17)], np.r_[1.0, np.zeros(19)],
+              np.r_[0, 1.0, np.zeros(18)], np.r_[1.0, np.zeros(19)],
+              500.0, 500.0, 44.0, 5.0, 500.0, 500.0, 500.0, 0.05, 0.07, 500.0)
+    with pytest.raises(RefineError, match="'qde' applies to models of kind 'rigorous'"):
+        refine(rpc, g, "qde")
+    with pytest.raises(RefineError, match="unknown refinement method 'lsq'"):
+        refine(model, g, "lsq")
+    refined, extra = refine(model, g, "los-shift")
+    assert refined.kind == model.kind and refined.scene.correction is not None
+    assert extra["rejected"] == []
+
+
 def test_forward_intersection_of_exact_rays(tmp_path):
     from orthorect.model.locate import ground_at_height, image_from_ground
     from orthorect.refine.intersect import forward_intersection
@@ -175,10 +201,12 @@ def test_forward_intersection_of_exact_rays(tmp_path):
 
 
 def test_experiment_tables_match_the_code(tmp_path):
-    """docs/experiments/zy3-los.* are what `orthorect experiment zy3-los` writes now."""
+    """docs/experiments/zy3-los.* are what `bench/experiments.py zy3-los` writes now."""
+    import runpy
     from pathlib import Path
 
-    from orthorect.refine.experiments import zy3_los
+    zy3_los = runpy.run_path(str(Path(__file__).parents[1] / "bench" / "experiments.py"))[
+        "zy3_los"]
 
     committed = Path(__file__).parents[1] / "docs" / "experiments" / "zy3-los.json"
     ref = json.loads(committed.read_text())

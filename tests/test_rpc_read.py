@@ -38,10 +38,8 @@ from orthorect.rpc.read import (
     read_rpb,
     read_rpc,
     read_rpc_txt,
-    rpc_to_rasterio,
-    write_rpb,
-    write_rpc_txt,
 )
+from orthorect.rpc.write import rpc_to_rasterio, write_rpb, write_rpc_txt
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 if not DATA.is_dir():

@@ -8,7 +8,6 @@ import click
 from ..errors import OrthorectError
 from .batch import batch
 from .compare import compare
-from .experiment import experiment
 from .import_ import import_
 from .info import info
 from .locate import locate
@@ -39,6 +38,5 @@ def main() -> None:
 
 for _name, _cmd in [("simulate", simulate), ("info", info), ("locate", locate),
                     ("ortho", ortho), ("compare", compare), ("refine", refine),
-                    ("experiment", experiment), ("rpc-fit", rpc_fit), ("import", import_),
-                    ("batch", batch)]:
+                    ("rpc-fit", rpc_fit), ("import", import_), ("batch", batch)]:
     main.add_command(_cmd, _name)

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import logging
 import sys
 
 import click
+
+from ..readers import READERS, ProductError, read_product
+from ..scene import save
 
 
 @click.command("import")
@@ -12,7 +16,7 @@ import click
 @click.option("-o", "--out", "out", required=True, type=click.Path(dir_okay=False),
               help="The scene model to write (orthorect-scene/1 JSON).")
 @click.option("--format", "fmt", default="auto", show_default=True,
-              type=click.Choice(["auto", "zy3", "pleiades", "spot5-geom", "spot5-dimap"]),
+              type=click.Choice(["auto", *READERS]),
               help="Force the product format instead of detecting it from the files.")
 def import_(product: str, out: str, fmt: str) -> None:
     """Read a vendor product's metadata into an orthorect-scene/1 model.
@@ -25,12 +29,6 @@ def import_(product: str, out: str, fmt: str) -> None:
 
     The conventions a reader had to choose are printed on stderr.
     """
-    import logging
-
-    from ..readers import read_dimap_physical, read_spot5_dimap, read_spot5_geom, read_zy3
-    from ..readers.detect import ProductError, detect_product
-    from ..scene import save
-
     log = logging.getLogger("orthorect.readers")
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("%(message)s"))
@@ -40,13 +38,9 @@ def import_(product: str, out: str, fmt: str) -> None:
     if log.getEffectiveLevel() > logging.INFO:
         log.setLevel(logging.INFO)
     try:
-        try:
-            kind = fmt if fmt != "auto" else detect_product(product)
-        except ProductError as exc:
-            raise click.UsageError(str(exc)) from None
-        readers = {"zy3": read_zy3, "pleiades": read_dimap_physical,
-                   "spot5-geom": read_spot5_geom, "spot5-dimap": read_spot5_dimap}
-        scene = readers[kind](product)
+        kind, scene = read_product(product, fmt)
+    except ProductError as exc:
+        raise click.UsageError(str(exc)) from None
     finally:
         log.removeHandler(handler)
         log.setLevel(level)

@@ -4,8 +4,23 @@ from __future__ import annotations
 
 import click
 
-REFINE_METHODS = ["los-affine", "los-shift", "qde", "qde-ls", "qde-ridge", "qde-ym", "shift",
-                  "affine"]
+from ..refine.methods import METHODS, methods_for
+
+REFINE_METHODS = list(METHODS)
+RPC_METHODS = methods_for("rpc")
+
+
+def _save_rpc(rpc, out: str) -> None:
+    """``.RPB`` or ``_RPC.TXT`` by the name (a shift only), orthorect's RPC JSON otherwise."""
+    from ..rpc.read import write_rpb, write_rpc_json, write_rpc_txt
+
+    low = str(out).lower()
+    if low.endswith(".rpb"):
+        write_rpb(rpc, out)
+    elif low.endswith("_rpc.txt"):
+        write_rpc_txt(rpc, out)
+    else:
+        write_rpc_json(rpc, out)
 
 
 @click.command()
@@ -29,21 +44,38 @@ REFINE_METHODS = ["los-affine", "los-shift", "qde", "qde-ls", "qde-ridge", "qde-
 def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc) -> None:
     """Refine MODEL from ground control points (seed 000 LOS correction, seed 001 QDE,
     Grodecki & Dial RPC bias compensation)."""
-    from ..refine.run import run_refine
+    from ..dem import Grid
+    from ..gcps import read_gcps
+    from ..open_model import open_model
+    from ..refine.report import residual_plot
+    from ..refine.run import run_refine, write_report
+    from ..scene import save
 
-    if use_rpc or method in ("shift", "affine"):
-        if not (use_rpc and method in ("shift", "affine")):
-            raise click.UsageError("RPC bias compensation is --rpc with --method shift|affine")
-        from ..refine.run import run_rpc_bias
-
-        rep = run_rpc_bias(model, gcps_path, method, out, report=report, geoid=geoid)
+    if use_rpc or method in RPC_METHODS:
+        if not (use_rpc and method in RPC_METHODS):
+            raise click.UsageError("RPC bias compensation is --rpc with --method "
+                                   + "|".join(RPC_METHODS))
+    grid = Grid.open(geoid) if geoid else None
+    if use_rpc:
+        rpc = open_model(rpc=model)
+        g = read_gcps(gcps_path, geoid=grid)
+        fixed, rep = run_refine(rpc, g, method, robust=robust, names=(model, gcps_path))
+        _save_rpc(fixed, out)
+        if report:
+            write_report(rep, report)
         click.echo(f"RPC {method}: check points ({rep['check']['n']}) image RMSE "
                    f"{rep['check_before_px']:.3f} px -> {rep['check_after_px']:.3f} px; control "
                    f"{rep['control']['n']} -> {out}")
         return
 
-    rep = run_refine(model, gcps_path, method, out, report=report, plot=plot, geoid=geoid,
-                     robust=robust)
+    scene_model = open_model(model=model)
+    g = read_gcps(gcps_path, scene_model.lines, scene_model.samples, geoid=grid)
+    refined, rep = run_refine(scene_model, g, method, robust=robust, names=(model, gcps_path))
+    save(refined.scene, out)
+    if report:
+        write_report(rep, report)
+    if plot:
+        residual_plot(plot, refined, g, f"{method}: residuals after refinement")
     b, a = rep["before"]["check"], rep["after"]["check"]
     if b.get("n"):
         click.echo(f"{method}: check points ({b['n']}) planimetric RMSE "

@@ -35,11 +35,11 @@ def rpc_fit(model, out, heights, dem, image, report) -> None:
     rpc, rep = fit_rpc(open_model(model=model), *heights)
     low = str(out).lower()
     if low.endswith(".rpb"):
-        from ..rpc.read import write_rpb
+        from ..rpc.write import write_rpb
 
         write_rpb(rpc, out)
     elif low.endswith("_rpc.txt"):
-        from ..rpc.read import write_rpc_txt
+        from ..rpc.write import write_rpc_txt
 
         write_rpc_txt(rpc, out)
     elif low.endswith((".tif", ".tiff")):

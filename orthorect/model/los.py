@@ -1,12 +1,16 @@
 """Seed 000's line-of-sight model, one function per equation.
 
-Image coordinates ``(line, sample)`` are 0-based with integer values at pixel centres.
+Image coordinates ``(line, sample)`` are 0-based with integer values at pixel centres. The
+attitude quaternions (seed 001 eq. 2, :func:`quaternion_matrix`, and its inverse
+:func:`matrix_quaternion`) are :mod:`orthorect.geometry`'s, named here too.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import matrix_quaternion as matrix_quaternion
+from ..geometry import quaternion_matrix as quaternion_matrix
 from ..scene import Correction, LineTime, LookAngles, Mounting
 
 
@@ -127,59 +131,6 @@ def mounting_matrix(m: Mounting) -> np.ndarray:
     ry = np.array([[cp, 0.0, -sp], [0.0, 1.0, 0.0], [sp, 0.0, cp]])
     rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
     return rx @ ry @ rz
-
-
-def quaternion_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of unit quaternions ``(q0, q1, q2, q3)``, scalar first, seed 001 eq. 2.
-
-    ``v_ref = R(q) · v_body``; shape ``(..., 3, 3)``.
-    """
-    q = np.asarray(q, dtype=np.float64)
-    q0, q1, q2, q3 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    r = np.empty(q.shape[:-1] + (3, 3))
-    r[..., 0, 0] = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    r[..., 0, 1] = 2 * (q1 * q2 - q0 * q3)
-    r[..., 0, 2] = 2 * (q1 * q3 + q0 * q2)
-    r[..., 1, 0] = 2 * (q2 * q1 + q0 * q3)
-    r[..., 1, 1] = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    r[..., 1, 2] = 2 * (q2 * q3 - q0 * q1)
-    r[..., 2, 0] = 2 * (q3 * q1 - q0 * q2)
-    r[..., 2, 1] = 2 * (q2 * q3 + q0 * q1)
-    r[..., 2, 2] = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    return r
-
-
-def matrix_quaternion(r: np.ndarray) -> np.ndarray:
-    """Unit quaternion (scalar first, q0 >= 0) of rotation matrices, the inverse of eq. 2."""
-    r = np.asarray(r, dtype=np.float64)
-    m = r.reshape(-1, 3, 3)
-    out = np.empty((m.shape[0], 4))
-    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    # Shepperd's method: pick the largest of 4 q_i^2 for stability.
-    cand = np.stack([1 + tr, 1 + 2 * m[:, 0, 0] - tr, 1 + 2 * m[:, 1, 1] - tr,
-                     1 + 2 * m[:, 2, 2] - tr], axis=1)
-    best = np.argmax(cand, axis=1)
-    for i in range(4):
-        sel = best == i
-        if not np.any(sel):
-            continue
-        a = m[sel]
-        s = 2.0 * np.sqrt(cand[sel, i])
-        if i == 0:
-            q = [s / 4, (a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s,
-                 (a[:, 1, 0] - a[:, 0, 1]) / s]
-        elif i == 1:
-            q = [(a[:, 2, 1] - a[:, 1, 2]) / s, s / 4, (a[:, 0, 1] + a[:, 1, 0]) / s,
-                 (a[:, 0, 2] + a[:, 2, 0]) / s]
-        elif i == 2:
-            q = [(a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 0, 1] + a[:, 1, 0]) / s, s / 4,
-                 (a[:, 1, 2] + a[:, 2, 1]) / s]
-        else:
-            q = [(a[:, 1, 0] - a[:, 0, 1]) / s, (a[:, 0, 2] + a[:, 2, 0]) / s,
-                 (a[:, 1, 2] + a[:, 2, 1]) / s, s / 4]
-        out[sel] = np.stack(q, axis=1)
-    out *= np.where(out[:, :1] < 0, -1.0, 1.0)
-    return out.reshape(r.shape[:-2] + (4,))
 
 
 def ground_point(position: np.ndarray, rotation: np.ndarray, u_cam: np.ndarray,

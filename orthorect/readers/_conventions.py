@@ -15,13 +15,13 @@ log = logging.getLogger("orthorect.readers")
 _said: set[tuple[str, str]] = set()
 
 
-def convention(reader: str, text: str) -> None:
-    """Log ``text`` (a convention ``reader`` chose) unless it was already logged."""
-    key = (reader, text)
-    if key in _said:
-        return
-    _said.add(key)
-    log.info("%s convention: %s", reader, text)
+def convention(reader: str, *texts: str) -> None:
+    """Log each of ``texts`` (conventions ``reader`` chose), in order, unless already logged."""
+    for text in texts:
+        key = (reader, text)
+        if key not in _said:
+            _said.add(key)
+            log.info("%s convention: %s", reader, text)
 
 
 def said() -> list[tuple[str, str]]:

@@ -42,95 +42,18 @@ from xml.etree.ElementTree import Element
 
 import numpy as np
 
-from ..io.xml import child as _child
-from ..io.xml import children as _children
-from ..io.xml import fail as _fail
-from ..io.xml import local as _local
-from ..io.xml import parse as _parse
-from ..scene import (
-    Attitude,
-    EarthOrientation,
-    Ephemeris,
-    Interpolation,
-    LineTime,
-    LookAngles,
-    Mounting,
-    SceneModel,
-)
+from ..io.xml import children, local
+from ..scene.camera import LookAngles
+from ..scene.model import SceneModel
+from ..scene.motion import Interpolation
 from ._conventions import convention
+from ._parse import element, fail, numbers, parse_dimap, seconds, text
+from ._scene import itrf_scene
 
 ATTITUDE_SAMPLES = 2001  # samples of the attitude polynomials over OFFSET ± SCALE
 _TIME = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2}(?:\.\d*)?)Z?\s*$")
 
 __all__ = ["read_dimap_physical", "ATTITUDE_SAMPLES"]
-
-
-def _need(path: Path, node: Element, where: str, *names: str) -> Element:
-    """The element reached from ``node`` through the child tags ``names``."""
-    for name in names:
-        nxt = _child(node, name)
-        if nxt is None:
-            raise _fail(path, where, f"missing <{name}>")
-        where = f"{where}/{name}"
-        node = nxt
-    return node
-
-
-def _text(path: Path, node: Element, where: str, *names: str) -> tuple[str, str]:
-    el = _need(path, node, where, *names)
-    where = "/".join((where,) + names)
-    return (el.text or "").strip(), where
-
-
-def _numbers(path: Path, text: str, where: str, n: int | None = None) -> np.ndarray:
-    parts = text.split()
-    try:
-        vals = np.array([float(x) for x in parts], dtype=np.float64)
-    except ValueError:
-        raise _fail(path, where, f"not a list of numbers: {text[:80]!r}") from None
-    if vals.size == 0:
-        raise _fail(path, where, "empty")
-    if n is not None and vals.size != n:
-        raise _fail(path, where, f"{vals.size} numbers, expected {n}")
-    if not np.all(np.isfinite(vals)):
-        raise _fail(path, where, f"not finite: {text[:80]!r}")
-    return vals
-
-
-def _number(path: Path, node: Element, where: str, *names: str) -> float:
-    text, where = _text(path, node, where, *names)
-    return float(_numbers(path, text, where, 1)[0])
-
-
-def _utc(path: Path, text: str, where: str) -> datetime:
-    """``2018-12-26T10:48:55.4490000Z`` to the microsecond (further digits are rounded)."""
-    m = _TIME.match(text)
-    if not m:
-        raise _fail(path, where, f"not a UTC date and time: {text!r}")
-    y, mo, d, hh, mi = (int(g) for g in m.groups()[:5])
-    try:
-        day = datetime(y, mo, d, hh, mi)
-    except ValueError:
-        raise _fail(path, where, f"not a valid date and time: {text!r}") from None
-    return day + timedelta(microseconds=round(float(m.group(6)) * 1e6))
-
-
-def _seconds(t: datetime, origin: datetime) -> float:
-    return (t - origin) / timedelta(microseconds=1) * 1e-6
-
-
-def _polynomial(path: Path, node: Element, where: str) -> np.ndarray:
-    """``<DEGREE>`` + ``<COEFFICIENTS>`` (constant first)."""
-    deg = _number(path, node, where, "DEGREE")
-    if deg != int(deg) or deg < 0:
-        raise _fail(path, f"{where}/DEGREE", f"not a degree: {deg!r}")
-    text, w = _text(path, node, where, "COEFFICIENTS")
-    return _numbers(path, text, w, int(deg) + 1)
-
-
-def _polyval(c: np.ndarray, x: np.ndarray) -> np.ndarray:
-    return np.polynomial.polynomial.polyval(x, c)
-
 
 CONVENTIONS = (
     "line l (0-based pixel centre) at START + l * SENSOR_LINE_PERIOD (CNES grid rows are "
@@ -142,107 +65,121 @@ CONVENTIONS = (
 )
 
 
+def _number(path: Path, node: Element, where: str, *names: str) -> float:
+    return float(numbers(path, *text(path, node, where, *names), 1)[0])
+
+
+def _utc(path: Path, value: str, where: str) -> datetime:
+    """``2018-12-26T10:48:55.4490000Z`` to the microsecond (further digits are rounded)."""
+    m = _TIME.match(value)
+    if not m:
+        raise fail(path, where, f"not a UTC date and time: {value!r}")
+    y, mo, d, hh, mi = (int(g) for g in m.groups()[:5])
+    try:
+        day = datetime(y, mo, d, hh, mi)
+    except ValueError:
+        raise fail(path, where, f"not a valid date and time: {value!r}") from None
+    return day + timedelta(microseconds=round(float(m.group(6)) * 1e6))
+
+
+def _polynomial(path: Path, node: Element, where: str) -> np.ndarray:
+    """``<DEGREE>`` + ``<COEFFICIENTS>`` (constant first)."""
+    deg = _number(path, node, where, "DEGREE")
+    if deg != int(deg) or deg < 0:
+        raise fail(path, f"{where}/DEGREE", f"not a degree: {deg!r}")
+    return numbers(path, *text(path, node, where, "COEFFICIENTS"), int(deg) + 1)
+
+
+def _polyval(c: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return np.polynomial.polynomial.polyval(x, c)
+
+
 def read_dimap_physical(path: str | os.PathLike) -> SceneModel:
     """The scene model of a Pléiades DIMAP v1.4 ``PHRDIMAP_*.XML`` (see the module docstring)."""
     path = Path(path)
-    for text in CONVENTIONS:
-        convention("pleiades", text)
-    root = _parse(path)
-    if _local(root.tag) != "PHR_Dimap_Document":
-        raise _fail(path, _local(root.tag) or "root", "not a Pléiades DIMAP v1 document "
-                    "(root element is not <PHR_Dimap_Document>)")
+    convention("pleiades", *CONVENTIONS)
+    root = parse_dimap(path)
+    if local(root.tag) != "PHR_Dimap_Document":
+        raise fail(path, local(root.tag) or "root", "not a Pléiades DIMAP v1 document "
+                   "(root element is not <PHR_Dimap_Document>)")
     r = "PHR_Dimap_Document"
     lines = _number(path, root, r, "Raster_Dimensions", "NROWS")
     samples = _number(path, root, r, "Raster_Dimensions", "NCOLS")
     for name, v in (("NROWS", lines), ("NCOLS", samples)):
         if v != int(v) or v < 2:
-            raise _fail(path, f"{r}/Raster_Dimensions/{name}", f"not an image size: {v!r}")
+            raise fail(path, f"{r}/Raster_Dimensions/{name}", f"not an image size: {v!r}")
     lines, samples = int(lines), int(samples)
 
-    w = f"{r}/Geometric_Data/Sensor_Model_Characteristics"
-    smc = _need(path, root, r, "Geometric_Data", "Sensor_Model_Characteristics")
-    start_text, sw = _text(path, smc, w, "UTC_Sensor_Model_Range", "START")
-    start = _utc(path, start_text, sw)
+    smc, w = element(path, root, r, "Geometric_Data", "Sensor_Model_Characteristics")
+    start = _utc(path, *text(path, smc, w, "UTC_Sensor_Model_Range", "START"))
     period_ms = _number(path, smc, w, "SENSOR_LINE_PERIOD")
     if not period_ms > 0:
-        raise _fail(path, f"{w}/SENSOR_LINE_PERIOD", f"not a positive period: {period_ms!r}")
+        raise fail(path, f"{w}/SENSOR_LINE_PERIOD", f"not a positive period: {period_ms!r}")
     epoch = start.replace(microsecond=0)
     day = start.replace(hour=0, minute=0, second=0, microsecond=0)
 
     # -- ephemeris ------------------------------------------------------------------------
-    ew = f"{w}/Sensor_Ephemeris/Point_List"
-    points = _children(_need(path, smc, w, "Sensor_Ephemeris", "Point_List"), "Point")
+    point_list, ew = element(path, smc, w, "Sensor_Ephemeris", "Point_List")
+    points = children(point_list, "Point")
     if len(points) < 8:
-        raise _fail(path, ew, f"{len(points)} <Point>, at least 8 needed (8-point Lagrange)")
+        raise fail(path, ew, f"{len(points)} <Point>, at least 8 needed (8-point Lagrange)")
     eph_t = np.empty(len(points))
     pos = np.empty((len(points), 3))
     vel = np.empty((len(points), 3))
     for k, pt in enumerate(points):
         pw = f"{ew}/Point[{k + 1}]"
-        text, tw = _text(path, pt, pw, "UTC_TIME")
-        eph_t[k] = _seconds(_utc(path, text, tw), epoch)
-        pos[k] = _numbers(path, *_text(path, pt, pw, "LOCATION_VALUES"), 3)
-        vel[k] = _numbers(path, *_text(path, pt, pw, "VELOCITY_VALUES"), 3)
+        eph_t[k] = seconds(_utc(path, *text(path, pt, pw, "UTC_TIME")), epoch)
+        pos[k] = numbers(path, *text(path, pt, pw, "LOCATION_VALUES"), 3)
+        vel[k] = numbers(path, *text(path, pt, pw, "VELOCITY_VALUES"), 3)
     bad = np.flatnonzero(~(np.diff(eph_t) > 0))
     if bad.size:
-        raise _fail(path, f"{ew}/Point[{int(bad[0]) + 2}]/UTC_TIME", "times not increasing")
+        raise fail(path, f"{ew}/Point[{int(bad[0]) + 2}]/UTC_TIME", "times not increasing")
 
     # -- attitude: the polynomials sampled densely ----------------------------------------
-    aw = f"{w}/Sensor_Attitudes"
-    att = _need(path, smc, w, "Sensor_Attitudes")
+    att, aw = element(path, smc, w, "Sensor_Attitudes")
     offset = _number(path, att, aw, "OFFSET")
     scale = _number(path, att, aw, "SCALE")
     if not scale > 0:
-        raise _fail(path, f"{aw}/SCALE", f"not a positive scale: {scale!r}")
-    models = _need(path, att, aw, "Polynomial_Models")
-    coeffs = [_polynomial(path, _need(path, models, f"{aw}/Polynomial_Models", f"Q{i}"),
-                          f"{aw}/Polynomial_Models/Q{i}") for i in range(4)]
+        raise fail(path, f"{aw}/SCALE", f"not a positive scale: {scale!r}")
+    models, mw = element(path, att, aw, "Polynomial_Models")
+    coeffs = [_polynomial(path, *element(path, models, mw, f"Q{i}")) for i in range(4)]
     x = np.linspace(-1.0, 1.0, ATTITUDE_SAMPLES)
     quats = np.stack([_polyval(c, x) for c in coeffs], axis=1)
     norms = np.linalg.norm(quats, axis=1)
     if np.any(np.abs(norms - 1.0) > 1e-2):
         i = int(np.argmax(np.abs(norms - 1.0)))
-        raise _fail(path, f"{aw}/Polynomial_Models", f"not a unit quaternion at normalised time "
-                    f"{x[i]:.4f} (norm {norms[i]:.6g})")
+        raise fail(path, mw, f"not a unit quaternion at normalised time "
+                   f"{x[i]:.4f} (norm {norms[i]:.6g})")
     quats /= norms[:, None]
-    for i in range(1, len(quats)):
-        if np.dot(quats[i], quats[i - 1]) < 0:
-            quats[i] = -quats[i]
-    att_t = offset + scale * x - _seconds(epoch, day)
+    att_t = offset + scale * x - seconds(epoch, day)
 
     # -- line time and coverage -------------------------------------------------------------
-    t0 = _seconds(start, epoch)
+    t0 = seconds(start, epoch)
     period = period_ms * 1e-3
     t_last = t0 + (lines - 1) * period
     for what, tt in (("attitude", att_t), ("ephemeris", eph_t)):
         if t0 < tt[0] or t_last > tt[-1]:
-            raise _fail(path, w, f"the {what} covers {tt[0]:.6f} .. {tt[-1]:.6f} s after "
-                        f"{epoch.isoformat()}Z, the image lines {t0:.6f} .. {t_last:.6f} s")
+            raise fail(path, w, f"the {what} covers {tt[0]:.6f} .. {tt[-1]:.6f} s after "
+                       f"{epoch.isoformat()}Z, the image lines {t0:.6f} .. {t_last:.6f} s")
 
     # -- viewing directions -----------------------------------------------------------------
-    vw = f"{w}/Sensor_Viewing_Model/Viewing_Directions"
-    vd = _need(path, smc, w, "Sensor_Viewing_Model", "Viewing_Directions")
-    cx = _polynomial(path, _need(path, vd, vw, "PsiX_Model"), f"{vw}/PsiX_Model")
-    cy = _polynomial(path, _need(path, vd, vw, "PsiY_Model"), f"{vw}/PsiY_Model")
+    vd, vw = element(path, smc, w, "Sensor_Viewing_Model", "Viewing_Directions")
+    cx = _polynomial(path, *element(path, vd, vw, "PsiX_Model"))
+    cy = _polynomial(path, *element(path, vd, vw, "PsiY_Model"))
     s = np.arange(samples, dtype=np.float64)
     psi_x, psi_y = _polyval(cx, s), _polyval(cy, s)
     if np.max(np.abs(psi_x)) >= math.pi / 2 or np.max(np.abs(psi_y)) >= math.pi / 2:
-        raise _fail(path, vw, "|psi| >= pi/2 rad")
+        raise fail(path, vw, "|psi| >= pi/2 rad")
     vectors = np.stack([psi_y, -psi_x, np.ones(samples)], axis=1)
 
-    return SceneModel(
-        lines=lines,
-        samples=samples,
-        epoch=epoch.strftime("%Y-%m-%dT%H:%M:%S.%fZ"),
-        line_time=LineTime(reference_line=0.0, reference_time=t0, line_period=period),
-        look_angles=LookAngles("look_vectors", vectors=vectors),
-        attitude=Attitude("ITRF", att_t, quats, Interpolation("lagrange", 8)),
-        ephemeris=Ephemeris("ITRF", eph_t, pos, vel, Interpolation("lagrange", 8)),
-        mounting=Mounting(0.0, 0.0, 0.0),
-        earth_orientation=EarthOrientation("fixed"),
-        sensor="PHR-PA",
+    return itrf_scene(
+        path, lines=lines, samples=samples, epoch=epoch,
+        reference_line=0.0, reference_time=t0, line_period=period,
+        look=LookAngles("look_vectors", vectors=vectors),
+        attitude_times=att_t, quaternions=quats,
+        attitude_interpolation=Interpolation("lagrange", 8),
+        ephemeris_times=eph_t, positions=pos, velocities=vel, sensor="PHR-PA",
         extra={"reader": "orthorect.readers.pleiades", "format": "DIMAP v1.4 physical model",
                "psi_x_coefficients": cx.tolist(), "psi_y_coefficients": cy.tolist(),
                "attitude_offset_s_of_day": offset, "attitude_scale_s": scale},
-        source=str(path),
     )

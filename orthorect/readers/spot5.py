@@ -59,28 +59,29 @@ import numpy as np
 from ..errors import SceneError
 from ..model.interp import lagrange
 from ..model.los import matrix_quaternion
-from ..scene import (
-    Attitude,
-    EarthOrientation,
-    Ephemeris,
-    Interpolation,
-    LineTime,
-    LookAngles,
-    Mounting,
-    SceneModel,
-)
+from ..scene.camera import LookAngles
+from ..scene.model import SceneModel
+from ..scene.motion import Interpolation
 from ._conventions import convention
+from ._parse import fail, numbers
+from ._scene import itrf_scene
 
-__all__ = ["read_spot5_geom", "attitude_matrix", "orbital_frame", "parse_keywords"]
+__all__ = ["read_spot5_geom", "attitude_matrix", "orbital_frame", "body_quaternions",
+           "parse_keywords"]
 
 _MAX_BYTES = 64 * 1024 * 1024
 _KEY = re.compile(r"^\s*([A-Za-z0-9_.\[\]]+)\s*:\s?(.*)$")
 _DATE = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2})(\.\d*)?Z?\s*$")
 SP = "support_data."
 
-
-def _fail(path: Path, where: str, message: str) -> SceneError:
-    return SceneError(f"{path}: {where}: {message}")
+CONVENTIONS = (
+    "(line, sample) of an OSSIM image point (x, y) = (y - 0.5, x - 1); line time = "
+    "reference_line_time + period * (line - reference_line_time_line) -- settled by OSSIM's "
+    "spot5-1.gcp (0.41 mm)",
+    "camera line of sight (-tan psi_y, tan psi_x, -1), detector k = sample k, mounting identity",
+    "attitude samples (pitch, roll, yaw) in OSSIM's R_orbit<-body matrix, orbital frame Z = P/|P|,"
+    " X = unit(V x Z), Y = Z x X; body -> ECEF quaternions slerped",
+)
 
 
 def parse_keywords(path: Path) -> dict[str, str]:
@@ -104,18 +105,18 @@ def parse_keywords(path: Path) -> dict[str, str]:
             continue
         m = _KEY.match(raw)
         if not m:
-            raise _fail(path, f"line {no}", f"not a 'key: value' line: {raw[:80]!r}")
+            raise fail(path, f"line {no}", f"not a 'key: value' line: {raw[:80]!r}")
         key, value = m.group(1), m.group(2).strip()
         if value.startswith('"""'):
             body = value[3:]
             while '"""' not in body:
                 if i >= len(lines):
-                    raise _fail(path, f"line {no} {key}", 'unterminated """ value')
+                    raise fail(path, f"line {no} {key}", 'unterminated """ value')
                 body += " " + lines[i]
                 i += 1
             value = body[: body.index('"""')].strip()
         if key in out:
-            raise _fail(path, f"line {no}", f"duplicate key {key!r}")
+            raise fail(path, f"line {no}", f"duplicate key {key!r}")
         out[key] = value
     return out
 
@@ -126,22 +127,11 @@ class _Keys:
 
     def text(self, key: str) -> str:
         if key not in self.kv:
-            raise _fail(self.path, key, "missing")
+            raise fail(self.path, key, "missing")
         return self.kv[key]
 
     def numbers(self, key: str, n: int | None = None) -> np.ndarray:
-        text = self.text(key)
-        try:
-            vals = np.array([float(x) for x in text.split()], dtype=np.float64)
-        except ValueError:
-            raise _fail(self.path, key, f"not a list of numbers: {text[:80]!r}") from None
-        if vals.size == 0:
-            raise _fail(self.path, key, "empty")
-        if n is not None and vals.size != n:
-            raise _fail(self.path, key, f"{vals.size} numbers, expected {n}")
-        if not np.all(np.isfinite(vals)):
-            raise _fail(self.path, key, f"not finite: {text[:80]!r}")
-        return vals
+        return numbers(self.path, self.text(key), key, n)
 
     def number(self, key: str) -> float:
         return float(self.numbers(key, 1)[0])
@@ -149,27 +139,27 @@ class _Keys:
     def count(self, key: str) -> int:
         v = self.number(key)
         if v != int(v) or v < 1:
-            raise _fail(self.path, key, f"not a positive count: {self.text(key)!r}")
+            raise fail(self.path, key, f"not a positive count: {self.text(key)!r}")
         return int(v)
 
     def decimals(self, key: str) -> list[Decimal]:
         try:
             vals = [Decimal(x) for x in self.text(key).split()]
         except InvalidOperation:
-            raise _fail(self.path, key, f"not a list of numbers: {self.text(key)[:80]!r}") from None
+            raise fail(self.path, key, f"not a list of numbers: {self.text(key)[:80]!r}") from None
         if not vals or not all(v.is_finite() for v in vals):
-            raise _fail(self.path, key, "empty or not finite")
+            raise fail(self.path, key, "empty or not finite")
         return vals
 
     def times(self, key: str, origin: Decimal, n: int | None = None) -> np.ndarray:
         vals = self.decimals(key)
         if n is not None and len(vals) != n:
-            raise _fail(self.path, key, f"{len(vals)} times, expected {n}")
+            raise fail(self.path, key, f"{len(vals)} times, expected {n}")
         t = np.array([float(v - origin) for v in vals])
         bad = np.flatnonzero(~(np.diff(t) > 0))
         if bad.size:
             k = int(bad[0]) + 1
-            raise _fail(self.path, key, f"times not increasing: entry {k + 1} ({vals[k]}) "
+            raise fail(self.path, key, f"times not increasing: entry {k + 1} ({vals[k]}) "
                         f"follows {vals[k - 1]}")
         return t
 
@@ -199,65 +189,66 @@ def orbital_frame(position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
     return np.stack([x, y, z], axis=-1)
 
 
+def body_quaternions(eph_t: np.ndarray, pos: np.ndarray, vel: np.ndarray, att_t: np.ndarray,
+                     angles: np.ndarray) -> np.ndarray:
+    """Body → ECEF quaternions (scalar first) at the times ``att_t`` of the SPOT-5 attitude
+    samples ``angles`` = (pitch, roll, yaw) with respect to the orbital frame, that frame from
+    the ephemeris ``eph_t``, ``pos``, ``vel`` by 8-point Lagrange:
+    ``R_ECEF<-body = R_ECEF<-orbit · R_orbit<-body``."""
+    p_att = lagrange(eph_t, pos, att_t, 8)
+    v_att = lagrange(eph_t, vel, att_t, 8)
+    rot = orbital_frame(p_att, v_att) @ attitude_matrix(angles[:, 1], angles[:, 0], angles[:, 2])
+    return matrix_quaternion(rot)
+
+
 def _utc(path: Path, key: str, text: str) -> tuple[datetime, Decimal]:
     """``2003-07-23T07:27:43.889716``: the whole second and the fraction (exact)."""
     m = _DATE.match(text)
     if not m:
-        raise _fail(path, key, f"not a date and time: {text!r}")
+        raise fail(path, key, f"not a date and time: {text!r}")
     try:
         whole = datetime(*(int(g) for g in m.groups()[:6]))
     except ValueError:
-        raise _fail(path, key, f"not a valid date and time: {text!r}") from None
+        raise fail(path, key, f"not a valid date and time: {text!r}") from None
     return whole, Decimal(m.group(7) or "0")
-
-
-CONVENTIONS = (
-    "(line, sample) of an OSSIM image point (x, y) = (y - 0.5, x - 1); line time = "
-    "reference_line_time + period * (line - reference_line_time_line) -- settled by OSSIM's "
-    "spot5-1.gcp (0.41 mm)",
-    "camera line of sight (-tan psi_y, tan psi_x, -1), detector k = sample k, mounting identity",
-    "attitude samples (pitch, roll, yaw) in OSSIM's R_orbit<-body matrix, orbital frame Z = P/|P|,"
-    " X = unit(V x Z), Y = Z x X; body -> ECEF quaternions slerped",
-)
 
 
 def read_spot5_geom(path: str | os.PathLike) -> SceneModel:
     """The scene model of a SPOT-5 OSSIM ``.geom`` keyword list (see the module docstring)."""
     path = Path(path)
-    for text in CONVENTIONS:
-        convention("spot5-geom", text)
+    convention("spot5-geom", *CONVENTIONS)
     k = _Keys(path, parse_keywords(path))
     if k.kv.get("type", "").strip() != "ossimSpot5Model":
-        raise _fail(path, "type", f"not an ossimSpot5Model keyword list "
+        raise fail(path, "type", f"not an ossimSpot5Model keyword list "
                     f"(type: {k.kv.get('type', '<missing>')!r})")
 
     lines, samples = k.count("number_lines"), k.count("number_samples")
     if SP + "sub_image_offset" in k.kv and np.any(k.numbers(SP + "sub_image_offset", 2) != 0):
-        raise _fail(path, SP + "sub_image_offset", f"a non-zero sub-image offset is not "
+        raise fail(path, SP + "sub_image_offset", f"a non-zero sub-image offset is not "
                     f"supported: {k.text(SP + 'sub_image_offset')!r}")
     for key, value in k.kv.items():
         if re.fullmatch(r"adjustment_\d+\.adj_param_\d+\.parameter", key) and value.strip():
             if float(k.number(key)) != 0.0:
-                raise _fail(path, key, f"non-zero OSSIM adjustment parameters are not "
+                raise fail(path, key, f"non-zero OSSIM adjustment parameters are not "
                             f"supported: {value!r}")
 
     # -- time origin -------------------------------------------------------------------------
     ref_dec = k.decimals(SP + "reference_line_time")
     if len(ref_dec) != 1:
-        raise _fail(path, SP + "reference_line_time", "expected one number")
+        raise fail(path, SP + "reference_line_time", "expected one number")
     origin = Decimal(math.floor(ref_dec[0]))
     whole, frac = _utc(path, SP + "image_date", k.text(SP + "image_date"))
     ref_frac = ref_dec[0] - origin
     diff = (frac - ref_frac + Decimal("0.5")) % 1 - Decimal("0.5")
     if abs(diff) > Decimal("0.001"):
-        raise _fail(path, SP + "image_date", f"its fraction of a second ({frac}) is not that of "
+        raise fail(path, SP + "image_date", f"its fraction of a second ({frac}) is not that of "
                     f"reference_line_time ({ref_dec[0]}): cannot place the scene in UTC")
     epoch = whole + timedelta(seconds=round(float(frac - ref_frac - diff)))
     t_ref = float(ref_frac)
     ref_line = k.number(SP + "reference_line_time_line")
     period = k.number(SP + "line_sampling_period")
     if not period > 0:
-        raise _fail(path, SP + "line_sampling_period", f"not a positive period: {period!r}")
+        raise fail(path, SP + "line_sampling_period", f"not a positive period: {period!r}")
 
     # -- look angles -------------------------------------------------------------------------
     nx = k.count(SP + "number_of_pixel_lookat_angle_x")
@@ -265,16 +256,16 @@ def read_spot5_geom(path: str | os.PathLike) -> SceneModel:
     psi_x = k.numbers(SP + "pixel_lookat_angle_x", nx)
     psi_y = k.numbers(SP + "pixel_lookat_angle_y", ny)
     if nx != ny or nx < samples:
-        raise _fail(path, SP + "pixel_lookat_angle_x", f"{nx} / {ny} look angles for an image "
+        raise fail(path, SP + "pixel_lookat_angle_x", f"{nx} / {ny} look angles for an image "
                     f"of {samples} samples")
     if max(np.max(np.abs(psi_x)), np.max(np.abs(psi_y))) >= math.pi / 2:
-        raise _fail(path, SP + "pixel_lookat_angle_x", "|psi| >= pi/2 rad")
+        raise fail(path, SP + "pixel_lookat_angle_x", "|psi| >= pi/2 rad")
 
     # -- ephemeris ---------------------------------------------------------------------------
     ne = k.count(SP + "number_of_ephemeris_sample_times")
     eph_t = k.times(SP + "ephemeris_sample_times", origin, ne)
     if ne < 8:
-        raise _fail(path, SP + "ephemeris_sample_times", f"{ne} samples, at least 8 needed "
+        raise fail(path, SP + "ephemeris_sample_times", f"{ne} samples, at least 8 needed "
                     "(8-point Lagrange)")
     pos = k.numbers(SP + "position_ecf_samples", 3 * ne).reshape(ne, 3)
     vel = k.numbers(SP + "velocity_ecf_samples", 3 * ne).reshape(ne, 3)
@@ -283,19 +274,13 @@ def read_spot5_geom(path: str | os.PathLike) -> SceneModel:
     na = k.count(SP + "number_of_attitude_sample_times")
     att_t = k.times(SP + "attitude_sample_times", origin, na)
     if na < 2:
-        raise _fail(path, SP + "attitude_sample_times", "at least 2 samples needed")
+        raise fail(path, SP + "attitude_sample_times", "at least 2 samples needed")
     angles = k.numbers(SP + "attitude_samples", 3 * na).reshape(na, 3)
     if eph_t[0] > att_t[0] or eph_t[-1] < att_t[-1]:
-        raise _fail(path, SP + "ephemeris_sample_times", f"the ephemeris ({eph_t[0]:.3f} .. "
+        raise fail(path, SP + "ephemeris_sample_times", f"the ephemeris ({eph_t[0]:.3f} .. "
                     f"{eph_t[-1]:.3f} s) does not cover the attitude samples ({att_t[0]:.3f} .. "
                     f"{att_t[-1]:.3f} s after {epoch.isoformat()}Z)")
-    p_att = lagrange(eph_t, pos, att_t, 8)
-    v_att = lagrange(eph_t, vel, att_t, 8)
-    rot = orbital_frame(p_att, v_att) @ attitude_matrix(angles[:, 1], angles[:, 0], angles[:, 2])
-    quats = matrix_quaternion(rot)
-    for i in range(1, na):
-        if np.dot(quats[i], quats[i - 1]) < 0:
-            quats[i] = -quats[i]
+    quats = body_quaternions(eph_t, pos, vel, att_t, angles)
 
     # -- line time and coverage --------------------------------------------------------------
     reference_line = ref_line  # OSSIM's image line is ours (the .gcp's y - 0.5)
@@ -303,26 +288,19 @@ def read_spot5_geom(path: str | os.PathLike) -> SceneModel:
     t_last = t_ref + period * (lines - 0.5 - reference_line)
     for what, tt in (("attitude", att_t), ("ephemeris", eph_t)):
         if t_first < tt[0] or t_last > tt[-1]:
-            raise _fail(path, SP + f"{what}_sample_times", f"the {what} covers {tt[0]:.6f} .. "
+            raise fail(path, SP + f"{what}_sample_times", f"the {what} covers {tt[0]:.6f} .. "
                         f"{tt[-1]:.6f} s after {epoch.isoformat()}Z, the image lines "
                         f"{t_first:.6f} .. {t_last:.6f} s")
 
-    return SceneModel(
-        lines=lines,
-        samples=samples,
-        epoch=epoch.strftime("%Y-%m-%dT%H:%M:%S.%fZ"),
-        line_time=LineTime(reference_line=reference_line, reference_time=t_ref,
-                           line_period=period),
-        look_angles=LookAngles("table", psi_x=psi_x[:samples].copy(),
-                               psi_y=psi_y[:samples].copy()),
-        attitude=Attitude("ITRF", att_t, quats, Interpolation("slerp")),
-        ephemeris=Ephemeris("ITRF", eph_t, pos, vel, Interpolation("lagrange", 8)),
-        mounting=Mounting(0.0, 0.0, 0.0),
-        earth_orientation=EarthOrientation("fixed"),
+    return itrf_scene(
+        path, lines=lines, samples=samples, epoch=epoch,
+        reference_line=reference_line, reference_time=t_ref, line_period=period,
+        look=LookAngles("table", psi_x=psi_x[:samples].copy(), psi_y=psi_y[:samples].copy()),
+        attitude_times=att_t, quaternions=quats, attitude_interpolation=Interpolation("slerp"),
+        ephemeris_times=eph_t, positions=pos, velocities=vel,
         sensor=f"SPOT5-{k.kv.get(SP + 'instrument', 'HRG').strip()}"
                f"{k.kv.get(SP + 'instrument_index', '').strip()}",
         extra={"reader": "orthorect.readers.spot5", "format": "OSSIM ossimSpot5Model geom",
                "time_origin_value": str(origin),
                "attitude_angles_pitch_roll_yaw": angles.tolist()},
-        source=str(path),
     )

@@ -85,25 +85,14 @@ from xml.etree.ElementTree import Element
 import numpy as np
 
 from ..errors import SceneError
-from ..io.xml import child as _child
-from ..io.xml import children as _children
-from ..io.xml import fail as _fail
-from ..io.xml import local as _local
-from ..io.xml import parse as _parse
-from ..model.interp import lagrange
-from ..model.los import matrix_quaternion
-from ..scene import (
-    Attitude,
-    EarthOrientation,
-    Ephemeris,
-    Interpolation,
-    LineTime,
-    LookAngles,
-    Mounting,
-    SceneModel,
-)
+from ..io.xml import child, children, local
+from ..scene.camera import LookAngles
+from ..scene.model import SceneModel
+from ..scene.motion import Interpolation
 from ._conventions import convention
-from .spot5 import attitude_matrix, orbital_frame
+from ._parse import element, fail, parse_dimap, seconds, text
+from ._scene import itrf_scene
+from .spot5 import body_quaternions
 
 __all__ = ["read_spot5_dimap", "MAX_ATTITUDE_EXTRAPOLATION", "CONVENTIONS"]
 
@@ -140,24 +129,18 @@ class _Doc:
         self.path = path
 
     def fail(self, where: str, message: str) -> SceneError:
-        return _fail(self.path, where, message)
+        return fail(self.path, where, message)
 
     def node(self, node: Element, where: str, *names: str) -> tuple[Element, str]:
         """The element reached from ``node`` through the child tags ``names``, and its path."""
-        for name in names:
-            nxt = _child(node, name)
-            if nxt is None:
-                raise self.fail(where, f"missing <{name}>")
-            node, where = nxt, f"{where}/{name}"
-        return node, where
+        return element(self.path, node, where, *names)
 
     def text(self, node: Element, where: str, *names: str) -> tuple[str, str]:
         """The stripped text of an element that must be present and not empty."""
-        el, where = self.node(node, where, *names)
-        text = (el.text or "").strip()
-        if not text:
+        value, where = text(self.path, node, where, *names)
+        if not value:
             raise self.fail(where, "empty")
-        return text, where
+        return value, where
 
     def value(self, node: Element, where: str, *names: str) -> float:
         text, where = self.text(node, where, *names)
@@ -192,10 +175,6 @@ class _Doc:
         return whole + timedelta(microseconds=round(float(m.group(7) or "0") * 1e6))
 
 
-def _seconds(t: datetime, origin: datetime) -> float:
-    return (t - origin) / timedelta(microseconds=1) * 1e-6
-
-
 def _increasing(doc: _Doc, times: np.ndarray, labels: list[str], texts: list[str]) -> None:
     bad = np.flatnonzero(~(np.diff(times) > 0))
     if bad.size:
@@ -212,7 +191,7 @@ def _look_angles(doc: _Doc, strip: Element, band: int | None) -> tuple[np.ndarra
     """DETECTOR_ID, PSI_X, PSI_Y of the chosen band's look angles."""
     lst, lw = doc.node(strip, "Dimap_Document/Data_Strip", "Sensor_Configuration",
                        "Instrument_Look_Angles_List")
-    sets = _children(lst, "Instrument_Look_Angles")
+    sets = children(lst, "Instrument_Look_Angles")
     if not sets:
         raise doc.fail(lw, "missing <Instrument_Look_Angles>")
     bands = []
@@ -229,7 +208,7 @@ def _look_angles(doc: _Doc, strip: Element, band: int | None) -> tuple[np.ndarra
         raise doc.fail(lw, f"no look angles for band {band} (BAND_INDEX {bands})")
     sw = f"{lw}/Instrument_Look_Angles[{i + 1}]"
     entries_el, ew = doc.node(sets[i], sw, "Look_Angles_List")
-    entries = _children(entries_el, "Look_Angles")
+    entries = children(entries_el, "Look_Angles")
     if len(entries) < 2:
         raise doc.fail(ew, f"{len(entries)} <Look_Angles>, at least 2 needed")
     ids = np.empty(len(entries), dtype=np.int64)
@@ -265,10 +244,10 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
     """
     path = Path(path)
     doc = _Doc(path)
-    root = _parse(path)
+    root = parse_dimap(path)
     r = "Dimap_Document"
-    if _local(root.tag) != r:
-        raise doc.fail(_local(root.tag) or "root", "not a SPOT DIMAP document (root element is "
+    if local(root.tag) != r:
+        raise doc.fail(local(root.tag) or "root", "not a SPOT DIMAP document (root element is "
                        "not <Dimap_Document>)")
     fmt, fw = doc.text(root, r, "Metadata_Id", "METADATA_FORMAT")
     if fmt != "DIMAP":
@@ -280,15 +259,15 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
         raise doc.fail(mw if mission != "SPOT" else iw, f"not a SPOT-5 product (MISSION "
                        f"{mission!r}, MISSION_INDEX {index!r})")
     instrument = doc.text(src, sw, "INSTRUMENT")[0]
-    inst_index = (getattr(_child(src, "INSTRUMENT_INDEX"), "text", "") or "").strip()
+    inst_index = (getattr(child(src, "INSTRUMENT_INDEX"), "text", "") or "").strip()
 
     # -- image size and sub-image offset -------------------------------------------------------
     samples = doc.count(root, r, "Raster_Dimensions", "NCOLS", minimum=2)
     lines = doc.count(root, r, "Raster_Dimensions", "NROWS", minimum=2)
     col_off = row_off = 0
-    processing = _child(root, "Data_Processing")
-    roi = None if processing is None else _child(processing, "Regions_Of_Interest")
-    if roi is not None and _child(roi, "Region_Of_Interest") is not None:
+    processing = child(root, "Data_Processing")
+    roi = None if processing is None else child(processing, "Regions_Of_Interest")
+    if roi is not None and child(roi, "Region_Of_Interest") is not None:
         rw = f"{r}/Data_Processing/Regions_Of_Interest"
         col_off = doc.count(roi, rw, "Region_Of_Interest", "COL_MIN") - 1
         row_off = doc.count(roi, rw, "Region_Of_Interest", "ROW_MIN") - 1
@@ -302,7 +281,7 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
     center = doc.time(ts, tw, "SCENE_CENTER_TIME")
     center_line = doc.value(ts, tw, "SCENE_CENTER_LINE")
     epoch = center.replace(microsecond=0)
-    t_ref = _seconds(center, epoch)
+    t_ref = seconds(center, epoch)
     reference_line = center_line - 1.0 - row_off
     t_first = t_ref + period * (-0.5 - reference_line)
     t_last = t_ref + period * (lines - 0.5 - reference_line)
@@ -318,7 +297,7 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
 
     # -- ephemeris -----------------------------------------------------------------------------
     pts_el, pw = doc.node(strip, dw, "Ephemeris", "Points")
-    points = _children(pts_el, "Point")
+    points = children(pts_el, "Point")
     if len(points) < 8:
         raise doc.fail(pw, f"{len(points)} <Point>, at least 8 needed (8-point Lagrange)")
     n = len(points)
@@ -327,7 +306,7 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
     for k, pt in enumerate(points):
         w = f"{pw}/Point[{k + 1}]"
         t = doc.time(pt, w, "TIME")
-        eph_t[k] = _seconds(t, epoch)
+        eph_t[k] = seconds(t, epoch)
         labels.append(f"{w}/TIME")
         texts.append(doc.text(pt, w, "TIME")[0])
         pos[k] = [doc.value(pt, w, "Location", c) for c in "XYZ"]
@@ -340,19 +319,19 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
 
     # -- attitude: corrected angles w.r.t. the orbital frame -> body -> ITRF quaternions --------
     satt, aw = doc.node(strip, dw, "Satellite_Attitudes")
-    corr = _child(satt, "Corrected_Attitudes")
+    corr = child(satt, "Corrected_Attitudes")
     if corr is None:
         raise doc.fail(aw, "missing <Corrected_Attitudes> (the raw AOCS angles are not used: "
                        "they miss by a kilometre)")
     aw = f"{aw}/Corrected_Attitudes"
-    blocks = _children(corr, "Corrected_Attitude")
+    blocks = children(corr, "Corrected_Attitude")
     if not blocks:
         raise doc.fail(aw, "missing <Corrected_Attitude>")
     att_t, angles, labels, texts = [], [], [], []
     dropped = 0
     for b, block in enumerate(blocks):
         bw = f"{aw}/Corrected_Attitude" + (f"[{b + 1}]" if len(blocks) > 1 else "")
-        for k, a in enumerate(_children(block, "Angles")):
+        for k, a in enumerate(children(block, "Angles")):
             w = f"{bw}/Angles[{k + 1}]"
             flag, _ = doc.text(a, w, "OUT_OF_RANGE")
             if flag != "N":
@@ -360,7 +339,7 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
                     raise doc.fail(f"{w}/OUT_OF_RANGE", f"not N or Y: {flag!r}")
                 dropped += 1
                 continue
-            att_t.append(_seconds(doc.time(a, w, "TIME"), epoch))
+            att_t.append(seconds(doc.time(a, w, "TIME"), epoch))
             labels.append(f"{w}/TIME")
             texts.append(doc.text(a, w, "TIME")[0])
             angles.append([doc.value(a, w, c) for c in ("PITCH", "ROLL", "YAW")])
@@ -396,32 +375,20 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
         raise doc.fail(pw, f"the ephemeris covers {eph_t[0]:.3f} .. {eph_t[-1]:.3f} s, the "
                        f"image lines and attitude {att_t[0]:.3f} .. {att_t[-1]:.3f} s after "
                        f"{epoch.isoformat()}Z")
-    p_att = lagrange(eph_t, pos, att_t, 8)
-    v_att = lagrange(eph_t, vel, att_t, 8)
-    rot = orbital_frame(p_att, v_att) @ attitude_matrix(angles[:, 1], angles[:, 0], angles[:, 2])
-    quats = matrix_quaternion(rot)
-    for i in range(1, len(quats)):
-        if np.dot(quats[i], quats[i - 1]) < 0:
-            quats[i] = -quats[i]
+    quats = body_quaternions(eph_t, pos, vel, att_t, angles)
 
-    for text in CONVENTIONS:
-        convention(READER, text)
+    convention(READER, *CONVENTIONS)
     if extrapolated:
         convention(READER, _EXTRAPOLATED)
     if dropped:
         convention(READER, _DROPPED)
 
-    return SceneModel(
-        lines=lines,
-        samples=samples,
-        epoch=epoch.strftime("%Y-%m-%dT%H:%M:%S.%fZ"),
-        line_time=LineTime(reference_line=reference_line, reference_time=t_ref,
-                           line_period=period),
-        look_angles=LookAngles("table", psi_x=psi_x[sel].copy(), psi_y=psi_y[sel].copy()),
-        attitude=Attitude("ITRF", att_t, quats, Interpolation("slerp")),
-        ephemeris=Ephemeris("ITRF", eph_t, pos, vel, Interpolation("lagrange", 8)),
-        mounting=Mounting(0.0, 0.0, 0.0),
-        earth_orientation=EarthOrientation("fixed"),
+    return itrf_scene(
+        path, lines=lines, samples=samples, epoch=epoch,
+        reference_line=reference_line, reference_time=t_ref, line_period=period,
+        look=LookAngles("table", psi_x=psi_x[sel].copy(), psi_y=psi_y[sel].copy()),
+        attitude_times=att_t, quaternions=quats, attitude_interpolation=Interpolation("slerp"),
+        ephemeris_times=eph_t, positions=pos, velocities=vel,
         sensor=f"SPOT5-{instrument}{inst_index}",
         extra={"reader": "orthorect.readers.spot5_dimap", "format": "SPOT-5 DIMAP METADATA.DIM",
                "detector_ids": [int(first), int(last)], "detectors_in_file": int(ids.size),
@@ -429,5 +396,4 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
                "attitude_samples_out_of_range_dropped": dropped,
                "attitude_extrapolated_s": {w: float(g) for w, g in extrapolated},
                "attitude_angles_pitch_roll_yaw": angles.tolist()},
-        source=str(path),
     )

@@ -44,38 +44,31 @@ from __future__ import annotations
 import math
 import os
 import re
-from datetime import datetime, timedelta
-from decimal import Decimal, InvalidOperation
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SceneError
 from ..model.los import mounting_matrix
-from ..scene import (
-    Attitude,
-    EarthOrientation,
-    Ephemeris,
-    Interpolation,
-    LineTime,
-    LookAngles,
-    Mounting,
-    SceneModel,
-)
+from ..scene.camera import LookAngles, Mounting
+from ..scene.model import SceneModel
+from ..scene.motion import Attitude, EarthOrientation, Ephemeris, Interpolation, LineTime
+from ..scene.parse import sign_consistent
 from ._conventions import convention
+from ._parse import fail
+from ._scene import epoch_text
+from .zy3_files import (
+    TIME_ORIGIN,
+    read_attitude,
+    read_cbr,
+    read_gps,
+    read_imaging_time,
+    read_mounting,
+    timecode_to_utc,
+)
 
-TIME_ORIGIN = datetime(2009, 1, 1)  # UTC calendar, no leap seconds counted
-_ASSIGN = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(.*?)\s*;?\s*(//.*)?$")
-_BLOCK = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(//.*)?$")
-
-
-def _fail(path: Path, where: str, message: str) -> SceneError:
-    return SceneError(f"{path}: {where}: {message}")
-
-
-def timecode_to_utc(tc: float) -> datetime:
-    """UTC calendar time of a ZY-3 ``timeCode`` (to the microsecond)."""
-    return TIME_ORIGIN + timedelta(seconds=float(tc))
+__all__ = ["read_zy3", "camera_mounting", "timecode_to_utc", "TIME_ORIGIN", "CONVENTIONS"]
 
 
 def _find(folder: Path, pattern: str, what: str) -> Path:
@@ -88,234 +81,9 @@ def _find(folder: Path, pattern: str, what: str) -> Path:
     return hits[0]
 
 
-def _lines(path: Path) -> list[str]:
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    for enc in ("utf-8", "gb18030"):
-        try:
-            return data.decode(enc).splitlines()
-        except UnicodeDecodeError:
-            continue
-    raise SceneError(f"{path}: not a text file")
-
-
-def _float(path: Path, where: str, text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise _fail(path, where, f"not a number: {text!r}") from None
-    if not math.isfinite(x):
-        raise _fail(path, where, f"not a finite number: {text!r}")
-    return x
-
-
-def _timecode(path: Path, where: str, text: str) -> Decimal:
-    """A ``timeCode`` / ``Time`` value, exactly as written: about 4e8 s, where a float64 steps by
-    6e-8 s, so the times keep their decimals until the scene epoch is subtracted."""
-    try:
-        d = Decimal(text.strip())
-    except InvalidOperation:
-        raise _fail(path, where, f"not a number: {text!r}") from None
-    if not d.is_finite():
-        raise _fail(path, where, f"not a finite number: {text!r}")
-    return d
-
-
 def _seconds_after(times: list[Decimal], t0: int) -> np.ndarray:
     """Scene times ``times - t0`` (s), subtracted exactly, then rounded once to float64."""
     return np.array([float(t - t0) for t in times])
-
-
-def _parse_blocks(path: Path) -> tuple[dict[str, str], list[tuple[str, int, dict[str, str]]]]:
-    """Top-level ``key = value ;`` pairs and the ``name = { key = value ; ... }`` blocks."""
-    header: dict[str, str] = {}
-    blocks: list[tuple[str, int, dict[str, str]]] = []
-    current: dict[str, str] | None = None
-    pending: tuple[str, int] | None = None
-    for no, raw in enumerate(_lines(path), start=1):
-        line = raw.strip()
-        if not line or line.startswith("//") or line.startswith("#"):
-            continue
-        if line.startswith("{"):
-            if pending is None or current is not None:
-                raise _fail(path, f"line {no}", "unexpected '{'")
-            current = {}
-            blocks.append((pending[0], pending[1], current))
-            pending = None
-            continue
-        if line.startswith("}"):
-            if current is None:
-                raise _fail(path, f"line {no}", "unexpected '}'")
-            current = None
-            continue
-        m = _BLOCK.match(line)
-        if m and current is None:
-            pending = (m.group(1), no)
-            continue
-        m = _ASSIGN.match(line)
-        if not m:
-            raise _fail(path, f"line {no}", f"cannot parse {line!r}")
-        (current if current is not None else header)[m.group(1)] = m.group(2).strip()
-    if current is not None or pending is not None:
-        raise _fail(path, "end of file", "unterminated block")
-    return header, blocks
-
-
-def _records(path: Path, prefix: str, keys: tuple[str, ...]
-             ) -> tuple[list[Decimal], np.ndarray]:
-    """``timeCode`` (exact decimals) and the ``keys`` of every ``prefix*`` block, checked
-    against ``dateTime``."""
-    header, blocks = _parse_blocks(path)
-    blocks = [b for b in blocks if b[0].startswith(prefix)]
-    if not blocks:
-        raise _fail(path, prefix, "no records")
-    if "groupNumber" in header:
-        n = _float(path, "groupNumber", header["groupNumber"])
-        if n != len(blocks):
-            raise _fail(path, "groupNumber", f"says {header['groupNumber']} records, the file "
-                        f"holds {len(blocks)}")
-    times = np.empty(len(blocks))
-    exact: list[Decimal] = []
-    values = np.empty((len(blocks), len(keys)))
-    for i, (name, no, rec) in enumerate(blocks):
-        for j, key in enumerate(("timeCode",) + keys):
-            if key not in rec:
-                raise _fail(path, f"{name}.{key}", f"missing (record at line {no})")
-            if j == 0:
-                exact.append(_timecode(path, f"{name}.{key}", rec[key]))
-                times[i] = float(exact[-1])
-            else:
-                values[i, j - 1] = _float(path, f"{name}.{key}", rec[key])
-        if "dateTime" in rec:
-            _check_datetime(path, f"{name}.dateTime", rec["dateTime"], times[i])
-    bad = np.flatnonzero(~(np.diff(times) > 0))
-    if bad.size:
-        k = int(bad[0]) + 1
-        raise _fail(path, f"{blocks[k][0]}.timeCode", f"times not increasing: {times[k]!r} "
-                    f"follows {times[k - 1]!r}")
-    return exact, values
-
-
-def _check_datetime(path: Path, where: str, text: str, tc: float) -> None:
-    """``"2013 03 07 04:26: 0.000001"`` must be the UTC time of ``tc`` (to 1 ms)."""
-    m = re.fullmatch(r'"?\s*(\d{4})\s+(\d{1,2})\s+(\d{1,2})\s+(\d{1,2})\s*:\s*(\d{1,2})\s*:'
-                     r'\s*(\d{1,2}(?:\.\d*)?)\s*"?', text)
-    if not m:
-        raise _fail(path, where, f"not a date and time: {text!r}")
-    y, mo, d, hh, mi = (int(g) for g in m.groups()[:5])
-    try:
-        t = datetime(y, mo, d, hh, mi) + timedelta(seconds=float(m.group(6)))
-    except ValueError:
-        raise _fail(path, where, f"not a valid date and time: {text!r}") from None
-    diff = (t - timecode_to_utc(tc)).total_seconds()
-    if abs(diff) > 1e-3:
-        raise _fail(path, where, f"{text} disagrees with timeCode {tc!r} "
-                    f"({timecode_to_utc(tc).isoformat()} UTC) by {diff:.6f} s")
-
-
-def read_attitude(path: Path) -> tuple[list[Decimal], np.ndarray]:
-    """``timeCode`` (exact) and scalar-first body → J2000 quaternions of an ``*_att.txt`` file."""
-    times, q = _records(path, "attData", ("q1", "q2", "q3", "q4"))
-    q = q[:, [3, 0, 1, 2]]
-    norms = np.linalg.norm(q, axis=1)
-    bad = np.flatnonzero(np.abs(norms - 1.0) > 1e-3)
-    if bad.size:
-        i = int(bad[0])
-        raise _fail(path, f"record {i + 1} q1..q4", f"not a unit quaternion (norm {norms[i]:.6g})")
-    return times, q / norms[:, None]
-
-
-def read_gps(path: Path) -> tuple[list[Decimal], np.ndarray, np.ndarray]:
-    """``timeCode`` (exact), WGS84 positions and velocities of a ``*_gps.txt`` file."""
-    header, _ = _parse_blocks(path)
-    ctype = header.get("coordinateType", "WGS84").strip().upper()
-    if ctype != "WGS84":
-        raise _fail(path, "coordinateType", f"expected WGS84, got {header['coordinateType']!r}")
-    times, v = _records(path, "gpsData", ("PX", "PY", "PZ", "VX", "VY", "VZ"))
-    return times, v[:, :3], v[:, 3:]
-
-
-def read_imaging_time(path: Path) -> list[Decimal]:
-    """The ``timeCode`` (exact) of every image line of an ``*_imagingTime.txt`` file."""
-    rows = []
-    for no, raw in enumerate(_lines(path), start=1):
-        parts = raw.split()
-        if not parts or (no == 1 and not parts[0].lstrip("+-").isdigit()):
-            continue  # the "RelLine Time deltaTime" header, blank lines
-        if len(parts) < 2:
-            raise _fail(path, f"line {no}", f"expected 'RelLine Time deltaTime', got {raw!r}")
-        try:
-            rel = int(parts[0])
-        except ValueError:
-            raise _fail(path, f"line {no} RelLine", f"not an integer: {parts[0]!r}") from None
-        if rel != len(rows):
-            raise _fail(path, f"line {no} RelLine", f"expected line {len(rows)}, got {rel}")
-        rows.append(_timecode(path, f"line {no} Time", parts[1]))
-    if len(rows) < 2:
-        raise _fail(path, "Time", f"{len(rows)} line times, at least 2 needed")
-    times = np.array([float(r) for r in rows])
-    bad = np.flatnonzero(~(np.diff(times) > 0))
-    if bad.size:
-        k = int(bad[0]) + 1
-        raise _fail(path, f"RelLine {k} Time", f"times not increasing: {times[k]!r} follows "
-                    f"{times[k - 1]!r}")
-    return rows
-
-
-def read_cbr(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """The (Fx, Fy) look angles (rad) of every detector of a ``.cbr`` file."""
-    lines = [(no, raw) for no, raw in enumerate(_lines(path), start=1) if raw.strip()]
-    if not lines:
-        raise _fail(path, "count", "empty file")
-    no, first = lines[0]
-    if len(first.split()) == 3:  # no count line: the rows start at once (index Fx Fy)
-        body, count = lines, len(lines)
-        convention("zy3", f"{path.name} has no detector count line: every row is a detector")
-    else:
-        try:
-            count = int(first.split()[0])
-        except ValueError:
-            raise _fail(path, f"line {no} count",
-                        f"not an integer: {first.strip()!r}") from None
-        body = lines[1:]
-    if count <= 0 or len(body) != count:
-        raise _fail(path, "count", f"says {count} detectors, the file holds {len(body)}")
-    fx, fy = np.empty(count), np.empty(count)
-    for k, (no, raw) in enumerate(body):
-        parts = raw.split()
-        if len(parts) != 3:
-            raise _fail(path, f"line {no}", f"expected 'index Fx Fy', got {raw.strip()!r}")
-        if not parts[0].isdigit() or int(parts[0]) != k:
-            raise _fail(path, f"line {no} index", f"expected detector {k}, got {parts[0]!r}")
-        fx[k] = _float(path, f"line {no} Fx", parts[1])
-        fy[k] = _float(path, f"line {no} Fy", parts[2])
-        if abs(fx[k]) >= math.pi / 2 or abs(fy[k]) >= math.pi / 2:
-            raise _fail(path, f"line {no}", f"|angle| >= pi/2 rad: {raw.strip()!r}")
-    return fx, fy
-
-
-def read_mounting(path: Path) -> Mounting:
-    """``NAD.txt``'s camera → body angles (rad); a missing angle is an error."""
-    values: dict[str, str] = {}
-    for no, raw in enumerate(_lines(path), start=1):
-        line = raw.strip()
-        if not line:
-            continue
-        m = _ASSIGN.match(line)
-        if not m:
-            raise _fail(path, f"line {no}", f"cannot parse {line!r}")
-        values[m.group(1)] = m.group(2)
-    angles = {}
-    for key in ("roll", "pitch", "yaw"):
-        if key not in values:
-            raise _fail(path, key, "missing")
-        angles[key] = _float(path, key, values[key])
-    for key in ("Vroll", "Vpitch", "Vyaw"):
-        if key in values and _float(path, key, values[key]) != 0.0:
-            raise _fail(path, key, f"time-varying mounting is not supported: {values[key]!r}")
-    return Mounting(angles["roll"], angles["pitch"], angles["yaw"])
 
 
 def _wrap(a: float) -> float:
@@ -394,22 +162,22 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
         else:
             image, height, samples = size
             if samples > fx.size:
-                raise _fail(image, "width", f"{samples} samples, but {cbr_path.name} has "
+                raise fail(image, "width", f"{samples} samples, but {cbr_path.name} has "
                             f"{fx.size} detectors")
             if height > lines:
-                raise _fail(image, "height", f"{height} lines, but {time_path.name} times "
+                raise fail(image, "height", f"{height} lines, but {time_path.name} times "
                             f"{lines}")
             lines = height
             convention("zy3", "image size from the product's image file (its first line = "
                               "imaging-time row 0, its first sample = .cbr detector 0, as the "
                               "format note says)")
     if not 0 < samples <= fx.size:
-        raise _fail(cbr_path, "count", f"{fx.size} detectors for an image of {samples} samples")
+        raise fail(cbr_path, "count", f"{fx.size} detectors for an image of {samples} samples")
     line_tc = line_tc[:lines]
 
-    _log_conventions()
+    convention("zy3", *CONVENTIONS)
     t0 = math.floor(line_tc[0])  # Decimal floor: exact
-    epoch = timecode_to_utc(t0).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    epoch = epoch_text(timecode_to_utc(t0))
     return SceneModel(
         lines=lines,
         samples=int(samples),
@@ -417,7 +185,7 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
         line_time=LineTime(lines=np.arange(lines, dtype=np.float64),
                            times=_seconds_after(line_tc, t0)),
         look_angles=LookAngles("table", psi_x=fx[:samples].copy(), psi_y=fy[:samples].copy()),
-        attitude=Attitude("J2000", _seconds_after(att_t, t0), _sign_consistent(quats),
+        attitude=Attitude("J2000", _seconds_after(att_t, t0), sign_consistent(quats),
                           Interpolation("slerp")),
         ephemeris=Ephemeris("ITRF", _seconds_after(gps_t, t0), pos, vel,
                             Interpolation("lagrange", 8)),
@@ -443,11 +211,6 @@ CONVENTIONS = (
     "pixel origin: line i = imaging-time row i, sample j = .cbr detector j (the format note), "
     "0-based pixel centres, no shift (mean RPC residual < 0.002 px)",
 )
-
-
-def _log_conventions() -> None:
-    for text in CONVENTIONS:
-        convention("zy3", text)
 
 
 _NOT_MOUNTING = re.compile(r"(_att|_gps|_imagingtime|rpc|说明|readme)", re.IGNORECASE)
@@ -494,11 +257,3 @@ def _image_size(folder: Path) -> tuple[Path, int, int] | None:
                 return hits[0], int(ds.height), int(ds.width)
     except RasterioIOError as exc:
         raise SceneError(f"{hits[0]}: the product's image does not open: {exc}") from None
-
-
-def _sign_consistent(q: np.ndarray) -> np.ndarray:
-    q = q.copy()
-    for i in range(1, len(q)):
-        if np.dot(q[i], q[i - 1]) < 0:
-            q[i] = -q[i]
-    return q

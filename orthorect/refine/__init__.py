@@ -1,2 +1,3 @@
-"""Refinement of scene models from ground control points (seed 000's LOS correction, seed 001's
-QDE exterior orientation), accuracy reports and the papers' experiments."""
+"""Refinement of geometric models from ground control points: seed 000's LOS correction and seed
+001's QDE exterior orientation for scene models, Grodecki & Dial's bias compensation for RPCs
+(:mod:`.methods`, one table of them), and the accuracy reports (:mod:`.report`, :mod:`.run`)."""

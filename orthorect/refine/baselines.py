@@ -1,11 +1,12 @@
 """The baselines seed 001 compares QDE with, on the same camera, data and convergence test.
 
-* ``qde-ls`` -- plain least squares: the 12-unknown model of :mod:`.qde`, Gauss-Newton with the
-  normal equations ``δ = (CᵀC)⁻¹CᵀL`` (λ = 0), full steps, no line search: what the paper calls
-  LS. It fails honestly (singular normal matrix, divergence, no convergence in 100 iterations).
-  Measured: with 6 points (no redundancy) it diverges in about half the scenes; with 7 it
-  converges slowly (~30 iterations: along the weakest direction, σ² ~ 1e-8 px², the Gauss-Newton
-  matrix ``CᵀC`` misses the residual-curvature term ``Σ rᵢ∇²rᵢ``, so steps overshoot).
+* ``qde-ls`` -- plain least squares: the 12-unknown model of :mod:`.qde_model`, Gauss-Newton
+  with the normal equations ``δ = (CᵀC)⁻¹CᵀL`` (λ = 0), full steps, no line search: what the
+  paper calls LS. It fails honestly (singular normal matrix, divergence, no convergence in 100
+  iterations). Measured: with 6 points (no redundancy) it diverges in about half the scenes;
+  with 7 it converges slowly (~30 iterations: along the weakest direction, σ² ~ 1e-8 px², the
+  Gauss-Newton matrix ``CᵀC`` misses the residual-curvature term ``Σ rᵢ∇²rᵢ``, so steps
+  overshoot).
 * ``qde-ridge`` -- generalised ridge estimation (GR, Hoerl & Kennard 1970): in the canonical
   coordinates of ``CᵀC = V Λ Vᵀ`` every direction gets its own ridge parameter
   ``k_i = σ̂² / α̂_i²`` from the least-squares canonical coefficients ``α̂`` and the variance of
@@ -22,60 +23,69 @@
   the camera-frame direction uniformly and drops out of both image coordinates, the fourth
   component is an exact null direction of ``C`` that the condition removes: the solution is
   that of LS (measured identical to 1e-3 px), reached by the same iterations.
+
+LS and YM share one full-step iteration (:func:`full_step_gauss_newton`); GR shares QDE's
+regularised one (:func:`~orthorect.refine.qde_solvers.regularised_gauss_newton`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..gcps import GcpSet
-from ..scene import SceneModel
-from .qde import (
+from .qde_model import Problem
+from .qde_solvers import (
     MAX_ITER,
-    MIN_POINTS,
-    NOT_CONVERGED,
     TOL,
-    Problem,
-    QdeError,
-    QdeResult,
     Solution,
-    _blown,
-    line_search,
-    make_result,
-    regularised_step,
-    setup,
+    blown_up,
+    converged_message,
+    failed,
+    regularised_gauss_newton,
+    too_many_iterations,
 )
 
-YM_MIN_POINTS = 7
+
+def full_step_gauss_newton(prob: Problem, solve_step, max_iter: int = MAX_ITER,
+                           tol: float = TOL, tail=lambda prob, z: "") -> Solution:
+    """Unregularised Gauss-Newton from ``z = 0``, full steps, no line search.
+
+    ``solve_step(prob, z, C, L) -> (δ, "")``, or ``(None, why)`` when the system cannot be
+    solved; ``tail(prob, z)``: what the message of a converged fit adds.
+    """
+    z = np.zeros(prob.param.n)
+    r, tau = prob.residuals(z)
+    lambdas: list[float] = []
+    for it in range(1, max_iter + 1):
+        if blown_up(r, prob.cam):
+            return Solution(z, False, it - 1, failed("the iteration diverged (control points "
+                                                     "no longer project)"), lambdas)
+        c = prob.jacobian(z, tau)
+        step, why = solve_step(prob, z, c, r)
+        if step is None:
+            return Solution(z, False, it, failed(why), lambdas)
+        lambdas.append(0.0)
+        if not np.all(np.isfinite(step)):
+            return Solution(z, False, it, failed("non-finite increment"), lambdas)
+        z = z + step
+        r, tau = prob.residuals(z)
+        if float(np.max(np.abs(step))) < tol and not blown_up(r, prob.cam):
+            return Solution(z, True, it, converged_message(step, it, tail(prob, z)), lambdas)
+    return Solution(z, False, max_iter, too_many_iterations(max_iter, tol), lambdas)
+
+
+def _normal_step(prob: Problem, z: np.ndarray, c: np.ndarray, r: np.ndarray):
+    """LS: ``δ = (CᵀC)⁻¹CᵀL``."""
+    if not np.all(np.isfinite(c)):
+        return None, "non-finite design matrix"
+    try:
+        return np.linalg.solve(c.T @ c, c.T @ r), ""
+    except np.linalg.LinAlgError:
+        return None, "singular normal matrix"
 
 
 def solve_least_squares(prob: Problem, max_iter: int = MAX_ITER, tol: float = TOL) -> Solution:
     """Plain Gauss-Newton, ``δ = (CᵀC)⁻¹CᵀL``, full steps."""
-    n = prob.param.n
-    z = np.zeros(n)
-    r, tau = prob.residuals(z)
-    lambdas: list[float] = []
-    for it in range(1, max_iter + 1):
-        if _blown(r, prob.cam):
-            return Solution(z, False, it - 1, f"{NOT_CONVERGED}: the iteration diverged "
-                            "(control points no longer project)", lambdas)
-        c = prob.jacobian(z, tau)
-        if not np.all(np.isfinite(c)):
-            return Solution(z, False, it, f"{NOT_CONVERGED}: non-finite design matrix", lambdas)
-        try:
-            step = np.linalg.solve(c.T @ c, c.T @ r)
-        except np.linalg.LinAlgError:
-            return Solution(z, False, it, f"{NOT_CONVERGED}: singular normal matrix", lambdas)
-        lambdas.append(0.0)
-        if not np.all(np.isfinite(step)):
-            return Solution(z, False, it, f"{NOT_CONVERGED}: non-finite increment", lambdas)
-        z = z + step
-        r, tau = prob.residuals(z)
-        if float(np.max(np.abs(step))) < tol and not _blown(r, prob.cam):
-            return Solution(z, True, it, f"converged: max |δ| = {np.max(np.abs(step)):.2e} "
-                            f"(scaled) after {it} iterations", lambdas)
-    return Solution(z, False, max_iter, f"{NOT_CONVERGED}: {max_iter} iterations without "
-                    f"max |δ| < {tol:g}", lambdas)
+    return full_step_gauss_newton(prob, _normal_step, max_iter, tol)
 
 
 def ridge_parameters(c: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -92,108 +102,72 @@ def ridge_parameters(c: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return vt.T, k, s2
 
 
+class RidgePenalty:
+    """GR's rule: ``Γ = V K Vᵀ`` from :func:`ridge_parameters` at every iteration until the
+    ``k_i`` settle (relative change < 2 %) or for ``free_iterations``, then frozen."""
+
+    def __init__(self, free_iterations: int = 8):
+        self.free_iterations = free_iterations
+        self.gamma: np.ndarray | None = None
+        self.k: np.ndarray | None = None
+        self.frozen = False
+        self.lambdas: list[float] = []
+        self.ks: list[list[float]] = []
+
+    def penalty(self, it: int, c: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if not self.frozen:
+            v, k, _ = ridge_parameters(c, y)
+            late = it > self.free_iterations
+            if self.k is not None and (np.all(np.abs(np.log(k / self.k)) < 0.02) or late):
+                self.frozen = True
+            if not (self.frozen and late):
+                self.gamma = (v * k) @ v.T
+                self.k = k
+        self.ks.append(self.k.tolist())
+        self.lambdas.append(float(np.exp(np.mean(np.log(self.k)))))
+        return self.gamma
+
+    def extra(self) -> dict:
+        return {"ridge_k": self.ks}
+
+    def at_solution(self, prob: Problem, z: np.ndarray, r: np.ndarray, tau: np.ndarray
+                    ) -> tuple[str, dict]:
+        return "", self.extra()
+
+
 def solve_generalised_ridge(prob: Problem, max_iter: int = MAX_ITER, tol: float = TOL,
                             free_iterations: int = 8) -> Solution:
     """GR on the total correction from the initial values (see the module docstring)."""
     n = prob.param.n
-    z = np.zeros(n)
     if prob.m <= n:
-        return Solution(z, False, 0, f"{NOT_CONVERGED}: generalised ridge needs redundancy "
-                        f"(2n - 12 > 0) to estimate σ̂²; {prob.m // 2} points give "
-                        f"{prob.m - n}", [])
-    r, tau = prob.residuals(z)
-    if _blown(r, prob.cam):
-        return Solution(z, False, 0, f"{NOT_CONVERGED}: the initial values do not project the "
-                        "control points", [])
-    lambdas: list[float] = []
-    ks: list[list[float]] = []
-    gamma = None
-    k_prev = None
-    frozen = False
-    for it in range(1, max_iter + 1):
-        c = prob.jacobian(z, tau)
-        y = r + c @ z
-        if not frozen:
-            v, k, _ = ridge_parameters(c, y)
-            if k_prev is not None and (
-                    np.all(np.abs(np.log(k / k_prev)) < 0.02) or it > free_iterations):
-                frozen = True
-            if not (frozen and it > free_iterations):
-                gamma = (v * k) @ v.T
-                k_prev = k
-        ks.append(k_prev.tolist())
-        lambdas.append(float(np.exp(np.mean(np.log(k_prev)))))
-        step = regularised_step(c, r, z, gamma)
-        if step is None:
-            return Solution(z, False, it, f"{NOT_CONVERGED}: singular normal matrix", lambdas,
-                            {"ridge_k": ks})
-        z_new = z + step
-        t, zt, rt, taut = line_search(prob, z, r, y, c, gamma, z_new)
-        if t == 0.0:
-            return Solution(z, False, it, f"{NOT_CONVERGED}: no step decreases the objective",
-                            lambdas, {"ridge_k": ks})
-        z, r, tau = zt, rt, taut
-        if frozen and t == 1.0 and float(np.max(np.abs(step))) < tol:
-            return Solution(z, True, it, f"converged: max |δ| = {np.max(np.abs(step)):.2e} "
-                            f"(scaled) after {it} iterations", lambdas, {"ridge_k": ks})
-    return Solution(z, False, max_iter, f"{NOT_CONVERGED}: {max_iter} iterations without "
-                    f"max |δ| < {tol:g}", lambdas, {"ridge_k": ks})
+        return Solution(np.zeros(n), False, 0, failed(
+            f"generalised ridge needs redundancy (2n - 12 > 0) to estimate σ̂²; {prob.m // 2} "
+            f"points give {prob.m - n}"), [])
+    return regularised_gauss_newton(prob, RidgePenalty(free_iterations), max_iter, tol)
+
+
+def _bordered_step(prob: Problem, z: np.ndarray, c: np.ndarray, r: np.ndarray):
+    """YM: the normal equations bordered by the linearised condition ``|q0|² = 1``."""
+    n = prob.param.n
+    q = prob.params(z)[6:10]
+    grad = np.zeros(n)
+    grad[6:10] = 2.0 * q * prob.scales[6:10]
+    kkt = np.zeros((n + 1, n + 1))
+    kkt[:n, :n] = c.T @ c
+    kkt[:n, n] = grad
+    kkt[n, :n] = grad
+    rhs = np.concatenate([c.T @ r, [1.0 - float(q @ q)]])
+    try:
+        return np.linalg.solve(kkt, rhs)[:n], ""
+    except np.linalg.LinAlgError:
+        return None, "singular bordered normal matrix"
+
+
+def _unit_norm_error(prob: Problem, z: np.ndarray) -> str:
+    return f", |q0| - 1 = {np.linalg.norm(prob.params(z)[6:10]) - 1:.1e}"
 
 
 def solve_quaternion_condition(prob: Problem, max_iter: int = MAX_ITER, tol: float = TOL
                                ) -> Solution:
     """YM: Gauss-Newton with the condition ``|q0|² = 1`` (bordered normal equations)."""
-    n = prob.param.n
-    z = np.zeros(n)
-    r, tau = prob.residuals(z)
-    lambdas: list[float] = []
-    sq = prob.scales[6:10]
-    for it in range(1, max_iter + 1):
-        if _blown(r, prob.cam):
-            return Solution(z, False, it - 1, f"{NOT_CONVERGED}: the iteration diverged "
-                            "(control points no longer project)", lambdas)
-        c = prob.jacobian(z, tau)
-        q = prob.params(z)[6:10]
-        grad = np.zeros(n)
-        grad[6:10] = 2.0 * q * sq
-        cond = 1.0 - float(q @ q)
-        kkt = np.zeros((n + 1, n + 1))
-        kkt[:n, :n] = c.T @ c
-        kkt[:n, n] = grad
-        kkt[n, :n] = grad
-        rhs = np.concatenate([c.T @ r, [cond]])
-        try:
-            sol = np.linalg.solve(kkt, rhs)
-        except np.linalg.LinAlgError:
-            return Solution(z, False, it, f"{NOT_CONVERGED}: singular bordered normal matrix",
-                            lambdas)
-        lambdas.append(0.0)
-        step = sol[:n]
-        if not np.all(np.isfinite(step)):
-            return Solution(z, False, it, f"{NOT_CONVERGED}: non-finite increment", lambdas)
-        z = z + step
-        r, tau = prob.residuals(z)
-        if float(np.max(np.abs(step))) < tol and not _blown(r, prob.cam):
-            q = prob.params(z)[6:10]
-            return Solution(z, True, it, f"converged: max |δ| = {np.max(np.abs(step)):.2e} "
-                            f"(scaled) after {it} iterations, |q0| - 1 = "
-                            f"{np.linalg.norm(q) - 1:.1e}", lambdas)
-    return Solution(z, False, max_iter, f"{NOT_CONVERGED}: {max_iter} iterations without "
-                    f"max |δ| < {tol:g}", lambdas)
-
-
-def fit(scene: SceneModel, gcps: GcpSet, method: str, use_nominal: bool = False, *,
-        initial: str = "earth-pointing") -> QdeResult:
-    """Dispatch of :func:`~orthorect.refine.qde.fit_qde` for the baselines."""
-    if method == "qde-ls":
-        _, prob, init = setup(scene, gcps, "w", use_nominal, MIN_POINTS, method, initial)
-        sol = solve_least_squares(prob)
-    elif method == "qde-ridge":
-        _, prob, init = setup(scene, gcps, "w", use_nominal, MIN_POINTS, method, initial)
-        sol = solve_generalised_ridge(prob)
-    elif method == "qde-ym":
-        _, prob, init = setup(scene, gcps, "ym", use_nominal, YM_MIN_POINTS, method, initial)
-        sol = solve_quaternion_condition(prob)
-    else:
-        raise QdeError(f"unknown baseline {method!r}")
-    return make_result(method, prob, sol, init)
+    return full_step_gauss_newton(prob, _bordered_step, max_iter, tol, _unit_norm_error)

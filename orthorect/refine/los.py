@@ -21,17 +21,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import OrthorectError
 from ..gcps import GcpSet
 from ..model.los import look_angles, look_direction
 from ..model.sensor import SensorModel
 from ..scene import Correction, LookAngles, SceneModel
+from .errors import RefineError
 
 METHODS = {"los-affine": 3, "los-shift": 1}
-
-
-class RefineError(OrthorectError, ValueError):
-    pass
 
 
 def as_look_angle_scene(scene: SceneModel) -> SceneModel:

@@ -1,101 +1,86 @@
-"""``orthorect refine``: read, fit, write the refined model and the before/after report."""
+"""A refinement run: a method of :mod:`.methods` fitted, and the model before and after it.
+
+The caller opens the model and saves the refined one (``orthorect refine`` does both). The
+report depends on the kind of model the method refines (:data:`REPORTS`): a scene model gets
+seed 000's tables (ground and image errors of the control and check points at their own
+heights, :mod:`.report`) and a Markdown twin of the JSON; an RPC gets the image RMSE of its
+control points after and of its check points before and after.
+"""
 
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Callable
 from pathlib import Path
 
-from ..dem import Grid
-from ..gcps import read_gcps
+import numpy as np
+
+from ..gcps import GcpSet
+from ..geomodel import GeoModel
 from ..io.raster import atomic_path
-from ..model.sensor import SensorModel
-from ..scene import load, save
-from .report import markdown_table, point_report, residual_plot
+from .methods import find_method, refine
+from .report import markdown_table, point_report
 
 
-def fit(scene, gcps, method: str, robust: bool = False):
-    """(refined scene, extra report fields) for any refine method."""
-    if method.startswith("los"):
-        from .los import fit_los
-
-        f = fit_los(scene, gcps, method, robust=robust)
-        return f.scene, {"rejected": f.rejected, "psi_x": f.psi_x.tolist(),
-                         "psi_y": f.psi_y.tolist()}
-    from .qde import fit_qde, to_scene
-
-    if robust:
-        raise ValueError("--robust is implemented for the LOS methods only")
-    res = fit_qde(scene, gcps, method=method)
-    if not res.converged:
-        from .los import RefineError
-
-        raise RefineError(f"{gcps.source}: {method} did not converge (不收敛) after "
-                          f"{res.iterations} iterations")
-    return to_scene(res, scene), {"iterations": res.iterations}
-
-
-def run_refine(model_path: str, gcps_path: str, method: str, out: str,
-               report: str | None = None, plot: str | None = None, geoid: str | None = None,
-               robust: bool = False) -> dict:
-    scene = load(model_path)
-    g = read_gcps(gcps_path, scene.lines, scene.samples,
-                  geoid=Grid.open(geoid) if geoid else None)
-    before = SensorModel(scene)
-    refined, extra = fit(scene, g, method, robust)
-    after = SensorModel(refined)
-    rep = {
-        "model": str(model_path), "gcps": str(gcps_path), "method": method, **extra,
+def _scene_report(before: GeoModel, after: GeoModel, g: GcpSet, method: str, extra: dict,
+                  names: tuple[str, str]) -> dict:
+    return {
+        "model": names[0], "gcps": names[1], "method": method, **extra,
         "before": {"control": point_report(before, g.control),
                    "check": point_report(before, g.check)},
         "after": {"control": point_report(after, g.control),
                   "check": point_report(after, g.check)},
     }
-    save(refined, out)
-    if report:
-        with atomic_path(report) as tmp:
-            tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
-        md = Path(report).with_suffix(".md")
-        text = (f"# {method} on {model_path}\n\n"
-                + markdown_table("check points, before", rep["before"]["check"]) + "\n"
-                + markdown_table("check points, after", rep["after"]["check"]) + "\n"
-                + markdown_table("control points, after", rep["after"]["control"]))
-        with atomic_path(md) as tmp:
-            tmp.write_text(text, encoding="utf-8")
-    if plot:
-        residual_plot(plot, after, g, f"{method}: residuals after refinement")
-    return rep
 
 
-def run_rpc_bias(rpc_path: str, gcps_path: str, method: str, out: str,
-                 report: str | None = None, geoid: str | None = None) -> dict:
-    """RPC bias compensation (Grodecki & Dial) and its before/after image statistics."""
-    import numpy as np
+def _scene_markdown(rep: dict) -> str:
+    return (f"# {rep['method']} on {rep['model']}\n\n"
+            + markdown_table("check points, before", rep["before"]["check"]) + "\n"
+            + markdown_table("check points, after", rep["after"]["check"]) + "\n"
+            + markdown_table("control points, after", rep["after"]["control"]))
 
-    from ..rpc.bias import fit_bias
-    from ..rpc.read import read_rpc, write_rpb, write_rpc_json, write_rpc_txt
 
-    rpc = read_rpc(rpc_path)
-    g = read_gcps(gcps_path, geoid=Grid.open(geoid) if geoid else None)
-    fixed = fit_bias(rpc, g, method)
+def image_rmse(model: GeoModel, g: GcpSet) -> float:
+    """2-D RMSE (px) of the points' projections against their image coordinates (NaN if none)."""
+    if len(g) == 0:
+        return float("nan")
+    pl, ps = model.to_image(g.lon, g.lat, g.height)
+    return float(np.sqrt(np.mean((pl - g.line) ** 2 + (ps - g.sample) ** 2)))
 
-    def rmse(m, s):
-        if len(s) == 0:
-            return float("nan")
-        pl, ps = m.project(s.lon, s.lat, s.height)
-        return float(np.sqrt(np.mean((pl - s.line) ** 2 + (ps - s.sample) ** 2)))
 
-    rep = {"rpc": str(rpc_path), "method": method, "bias": fixed.bias.tolist(),
-           "control": {"n": len(g.control), "rmse_px": rmse(fixed, g.control)},
-           "check": {"n": len(g.check)}, "check_before_px": rmse(rpc, g.check),
-           "check_after_px": rmse(fixed, g.check)}
-    low = str(out).lower()
-    if low.endswith(".rpb"):
-        write_rpb(fixed, out)
-    elif low.endswith("_rpc.txt"):
-        write_rpc_txt(fixed, out)
-    else:
-        write_rpc_json(fixed, out)
-    if report:
-        with atomic_path(report) as tmp:
-            tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
-    return rep
+def _bias_report(before: GeoModel, after: GeoModel, g: GcpSet, method: str, extra: dict,
+                 names: tuple[str, str]) -> dict:
+    return {"rpc": names[0], "method": method, **extra,
+            "control": {"n": len(g.control), "rmse_px": image_rmse(after, g.control)},
+            "check": {"n": len(g.check)}, "check_before_px": image_rmse(before, g.check),
+            "check_after_px": image_rmse(after, g.check)}
+
+
+#: per model kind: the report of its methods' runs, and the report's Markdown twin (or None)
+REPORTS: dict[str, tuple[Callable[..., dict], Callable[[dict], str] | None]] = {
+    "rigorous": (_scene_report, _scene_markdown),
+    "rpc": (_bias_report, None),
+}
+
+
+def run_refine(model: GeoModel, gcps: GcpSet, method: str, robust: bool = False,
+               names: tuple[str, str] | None = None, **options) -> tuple[GeoModel, dict]:
+    """``(refined model, report)``: :func:`~orthorect.refine.methods.refine` and the report of
+    the model before and after. ``names``: what the report calls the model and the GCP file
+    (default: ``model.name``, ``gcps.source``)."""
+    refined, extra = refine(model, gcps, method, robust=robust, **options)
+    build, _ = REPORTS[find_method(method).kind]
+    return refined, build(model, refined, gcps, method, extra,
+                          names or (model.name, gcps.source))
+
+
+def write_report(rep: dict, path: str | os.PathLike) -> None:
+    """The report as JSON at ``path``, and its Markdown twin beside it (``.md``) where the
+    method's model kind has one."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    _, markdown = REPORTS[find_method(rep["method"]).kind]
+    if markdown is not None:
+        with atomic_path(Path(path).with_suffix(".md")) as tmp:
+            tmp.write_text(markdown(rep), encoding="utf-8")

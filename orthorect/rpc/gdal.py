@@ -9,7 +9,7 @@ from pathlib import Path
 import rasterio
 
 from .model import Rpc
-from .read import rpc_to_rasterio
+from .write import rpc_to_rasterio
 
 
 def attach_rpc(src: str | Path, dst: str | Path, rpc: Rpc) -> None:

@@ -22,13 +22,14 @@ import numpy as np
 
 from ..dem import Dem, Grid
 from ..earth import ecef_to_geodetic
+from ..geometry import rotvec_matrix
 from ..io.raster import atomic_path, write_geotiff
 from ..model.locate import ground_at_height, intersect_dem
 from ..model.los import matrix_quaternion, quaternion_matrix
 from ..model.sensor import SensorModel
 from ..scene import SceneModel, save
 from . import sensors, terrain
-from .orbit import _rotvec_matrix, make_scene
+from .orbit import make_scene
 
 
 @dataclass
@@ -62,7 +63,7 @@ def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneM
     truth.mounting.pitch += d_mount[1]
     truth.mounting.yaw += d_mount[2]
     bias = rng.normal(0.0, 50e-6, 3)
-    rb = _rotvec_matrix(bias)
+    rb = rotvec_matrix(bias)
     q = truth.attitude.quaternions
     truth.attitude.quaternions = matrix_quaternion(quaternion_matrix(q) @ rb)
     la = truth.look_angles

@@ -12,7 +12,8 @@ from __future__ import annotations
 import erfa
 import numpy as np
 
-from ..earth import EarthRotation, geodetic_to_ecef
+from ..earth import GM, EarthRotation, geodetic_to_ecef
+from ..geometry import rotvec_matrix
 from ..model.los import matrix_quaternion
 from ..scene import (
     Attitude,
@@ -26,7 +27,6 @@ from ..scene import (
 )
 from .sensors import Sensor
 
-GM = 3.986004418e14
 R_EQ = 6378137.0
 
 
@@ -37,18 +37,6 @@ def _epoch(rng: np.random.Generator) -> str:
     secs = int(rng.integers(2 * 3600, 4 * 3600))
     y, mo, d, hmsf = erfa.d2dtf("UTC", 0, jd0[0], jd0[1] + day + secs / 86400.0)
     return f"{y:04d}-{mo:02d}-{d:02d}T{hmsf[0]:02d}:{hmsf[1]:02d}:{hmsf[2]:02d}.000000Z"
-
-
-def _rotvec_matrix(w: np.ndarray) -> np.ndarray:
-    """Rotation matrices of small rotation vectors (Rodrigues), ``(..., 3) -> (..., 3, 3)``."""
-    th = np.linalg.norm(w, axis=-1, keepdims=True)
-    k = np.where(th > 0, w / np.where(th > 0, th, 1), 0.0)
-    kx = np.zeros(w.shape[:-1] + (3, 3))
-    kx[..., 0, 1], kx[..., 0, 2] = -k[..., 2], k[..., 1]
-    kx[..., 1, 0], kx[..., 1, 2] = k[..., 2], -k[..., 0]
-    kx[..., 2, 0], kx[..., 2, 1] = -k[..., 1], k[..., 0]
-    th = th[..., None]
-    return np.eye(3) + np.sin(th) * kx + (1 - np.cos(th)) * (kx @ kx)
 
 
 class Orbit:
@@ -134,7 +122,7 @@ def make_scene(sensor: Sensor, rng: np.random.Generator, lines: int, samples: in
     freq = rng.uniform(0.05, 0.4, 3)
     phase = rng.uniform(0, 2 * np.pi, 3)
     wob = amp * np.sin(2 * np.pi * freq * att_t[:, None] + phase)
-    r_jb = orbit.body_matrix(att_t) @ _rotvec_matrix(wob)
+    r_jb = orbit.body_matrix(att_t) @ rotvec_matrix(wob)
 
     slant = sensor.altitude / np.cos(view)
     centre = (samples - 1) / 2.0

@@ -1,4 +1,12 @@
-"""The papers' experiments on simulated scenes: ``orthorect experiment zy3-los``.
+"""The papers' experiments on simulated scenes, rerun and written as tables.
+
+Usage: python bench/experiments.py zy3-los|spot5-qde [--out docs/experiments] [--size N]
+[--seed S]
+
+* ``zy3-los``: seed 000, ZY-3 scenes 109/110/111, direct location, LOS correction from 3 GCPs.
+* ``spot5-qde``: seed 001, a SPOT-5 HRS fore/aft pair, LS / GR / YM / QDE with 6-27 GCPs.
+
+The tables in ``docs/experiments/`` are this script's output (the tests rerun them).
 
 Seed 000 (Yan, Jiang & Wang 2013): three ZY-3 scenes (109 plains with a small town, 110 flat north
 and mountainous south, 111 mostly mountains), direct location tens of metres off (table 1), then
@@ -11,22 +19,26 @@ before, the noise floor after), not the digits.
 
 from __future__ import annotations
 
+import argparse
 import json
 import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..dem import Dem
-from ..earth import ecef_to_geodetic, up_vector
-from ..gcps import GcpSet
-from ..model.locate import image_from_ground, intersect_dem
-from ..model.sensor import SensorModel
-from ..scene import load
-from .intersect import forward_intersection
-from .los import fit_los
-from .report import point_report
+from orthorect.dem import Dem
+from orthorect.earth import ecef_to_geodetic, up_vector
+from orthorect.gcps import GcpSet
+from orthorect.model.locate import image_from_ground, intersect_dem
+from orthorect.model.sensor import SensorModel
+from orthorect.refine.intersect import forward_intersection
+from orthorect.refine.los import fit_los
+from orthorect.refine.qde import fit_qde, to_scene
+from orthorect.refine.report import point_report
+from orthorect.scene import load
+from orthorect.simulate import SimulationOptions, simulate, spread_order
 
 # seed 000 tables 1-3 (metres): RMSE X, Y, Z and planimetric error
 PAPER_ZY3 = {
@@ -67,8 +79,6 @@ def _stats(e: np.ndarray) -> dict:
 def zy3_los(outdir: str | Path | None = None, size: int = 2048, seed: int = 0,
             image_sigma: float = 0.3, ground_sigma: float = 0.5) -> dict:
     """Run seed 000's experiment; returns the tables (and writes them under ``outdir``)."""
-    from ..simulate import SimulationOptions, simulate, spread_order
-
     rng = np.random.default_rng(seed)
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -206,9 +216,6 @@ def spot5_qde(outdir: str | Path | None = None, size: int | None = None, seed: i
     """Seed 001's experiment: a SPOT-5 HRS fore/aft pair, 27 points, 6/7/13/20/27 of them as
     control, LS / GR / YM / QDE, convergence, check-point image RMSE and the ground errors of
     the stereo forward intersection (seed 001 tables 1-2)."""
-    from ..simulate import SimulationOptions, simulate, spread_order
-    from .qde import fit_qde, to_scene
-
     lines = size or 2000
     rng = np.random.default_rng(seed)
     views = ("spot5-hrs-fore", "spot5-hrs-aft")
@@ -337,3 +344,26 @@ def spot5_markdown(r: dict) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description="Re-run a paper's experiment on simulated scenes "
+                                 "and write its tables.")
+    ap.add_argument("name", choices=["zy3-los", "spot5-qde"])
+    ap.add_argument("--out", default="docs/experiments",
+                    help="folder for the JSON and Markdown tables (default: docs/experiments)")
+    ap.add_argument("--size", type=int, default=None,
+                    help="image size (px) of the simulated scenes")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    if args.name == "zy3-los":
+        md = zy3_markdown(zy3_los(args.out, size=args.size or 2048, seed=args.seed))
+    else:
+        md = spot5_markdown(spot5_qde(args.out, size=args.size, seed=args.seed))
+    print(md)
+    print(f"tables written to {args.out}/{args.name}.json and {args.out}/{args.name}.md")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,66 @@
+"""The batch report: totals over the jobs' results, the JSON file and its Markdown twin."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+REPORT_FORMAT = "orthorect-batch-report/1"
+
+
+def summarise(results: list[dict], wall: float, mode: str) -> dict:
+    """Totals: jobs ok / failed / skipped, wall and job seconds, output Mpx, Mpx/s, scenes per
+    hour, the largest grid error; ``mode``: how the jobs ran."""
+    ran = [r for r in results if r["status"] == "ok"]
+    mpx = sum(r["width"] * r["height"] for r in ran) / 1e6
+    errs = [r["grid_error_max_px"] for r in results if r.get("grid_error_max_px") is not None]
+    return {
+        "jobs": len(results), "ok": len(ran),
+        "failed": sum(r["status"] == "failed" for r in results),
+        "skipped": sum(r["status"] == "skipped" for r in results),
+        "execution": mode, "wall_seconds": wall,
+        "job_seconds": sum(r["seconds"] or 0.0 for r in ran),
+        "output_mpx": mpx, "mpx_per_s": mpx / wall if wall > 0 else None,
+        "scenes_per_hour": len(ran) / wall * 3600 if wall > 0 else None,
+        "grid_error_max_px": max(errs) if errs else None,
+    }
+
+
+def fmt(v, spec: str = ".3f") -> str:
+    """``v`` formatted, or nothing when None."""
+    return "" if v is None else format(v, spec)
+
+
+def markdown(report: dict) -> str:
+    t = report["totals"]
+    lines = [
+        "# Batch report", "",
+        f"{t['jobs']} jobs: {t['ok']} ok, {t['failed']} failed, {t['skipped']} skipped "
+        f"(resume); {t['execution']}; wall {t['wall_seconds']:.2f} s, "
+        f"{fmt(t['mpx_per_s'], '.2f')} Mpx/s, {fmt(t['scenes_per_hour'], '.0f')} scenes/hour; "
+        f"grid error max {fmt(t['grid_error_max_px'], '.4f')} px.", "",
+        "| job | status | seconds | Mpx/s | size | tile tasks | grid error max (px) | error |",
+        "|---|---|---:|---:|---|---:|---:|---|",
+    ]
+    for r in report["jobs"]:
+        size = f"{r['width']} x {r['height']}" if r.get("width") else ""
+        err = (r.get("error") or "").replace("|", "\\|").replace("\n", " ")
+        lines.append(f"| {r['id']} | {r['status']} | {fmt(r['seconds'], '.2f')} | "
+                     f"{fmt(r['mpx_per_s'], '.2f')} | {size} | {r.get('tile_tasks') or ''} | "
+                     f"{fmt(r['grid_error_max_px'], '.4f')} | {err} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_report(report: dict, path: str | os.PathLike) -> Path:
+    """The report as JSON at ``path`` and as Markdown beside it (``.md``); returns the latter."""
+    from ..io.raster import atomic_path
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(p) as tmp:
+        tmp.write_text(json.dumps(report, indent=1, default=str) + "\n", encoding="utf-8")
+    md = p.with_suffix(".md")
+    with atomic_path(md) as tmp:
+        tmp.write_text(markdown(report), encoding="utf-8")
+    return md

@@ -1,0 +1,74 @@
+"""Running a batch: ``--resume``'s skips, the jobs in-process or on a cluster, the report (see
+docs/batch.md)."""
+
+from __future__ import annotations
+
+import os
+import time
+
+from .cluster import run_on_cluster
+from .job import Job
+from .progress import Line, Progress, job_progress
+from .report import REPORT_FORMAT, summarise, write_report
+from .results import skipped_result
+from .run import run_job
+from .sidecar import check_complete
+
+
+def run_jobs(jobs: list[Job], workers: int | None = None, scheduler: str | None = None,
+             retries: int = 2, progress: Progress | None = None, echo=None,
+             pocl_threads: int | None = None, split_mpx: float = 64.0,
+             chunk_mpx: float = 4.0) -> list[dict]:
+    """Run ``jobs`` in-process (neither given), on a LocalCluster of ``workers`` processes or
+    on the scheduler at ``scheduler``; results in job order.
+
+    On a cluster, a job whose source image has at least ``split_mpx`` Mpx is split into tile
+    tasks of about ``chunk_mpx`` output Mpx each (:func:`~.split.run_split_job`), so that one
+    large scene also spreads over the workers; smaller jobs are one task each.
+    """
+    progress = progress or Progress(len(jobs))
+    dicts = [j.as_dict() for j in jobs]
+    if workers or scheduler:
+        return run_on_cluster(dicts, workers=workers, scheduler=scheduler, retries=retries,
+                              progress=progress, echo=echo, pocl_threads=pocl_threads,
+                              split_mpx=split_mpx, chunk_mpx=chunk_mpx)
+    results = []
+    for j in dicts:
+        results.append(run_job(j, progress=job_progress(j["id"], progress.tile)))
+        progress.job(results[-1]["status"] == "ok")
+    return results
+
+
+def run_batch(jobs: list[Job], report_path: str | os.PathLike | None = None,
+              resume: bool = False, workers: int | None = None, scheduler: str | None = None,
+              retries: int = 2, progress: Line | None = None, echo=None,
+              pocl_threads: int | None = None, split_mpx: float = 64.0,
+              chunk_mpx: float = 4.0) -> dict:
+    """Run (or resume) ``jobs``; returns the report (and writes it when ``report_path``).
+
+    ``progress``: the line the jobs and tiles are drawn on (None: nothing drawn)."""
+    t0 = time.perf_counter()
+    results: list[dict | None] = [None] * len(jobs)
+    todo = []
+    for i, j in enumerate(jobs):
+        if resume:
+            ok, _why, doc = check_complete(j)
+            if ok:
+                results[i] = skipped_result(j, doc)
+                continue
+        todo.append(i)
+    bar = Progress(len(todo), progress)
+    ran = run_jobs([jobs[i] for i in todo], workers=workers, scheduler=scheduler,
+                   retries=retries, progress=bar, echo=echo, pocl_threads=pocl_threads,
+                   split_mpx=split_mpx, chunk_mpx=chunk_mpx)
+    bar.close()
+    for i, r in zip(todo, ran, strict=True):
+        results[i] = r
+    wall = time.perf_counter() - t0
+    mode = (f"scheduler {scheduler}" if scheduler else f"LocalCluster, {workers} workers"
+            if workers else "in-process")
+    report = {"format": REPORT_FORMAT, "totals": summarise(results, wall, mode),
+              "jobs": results}
+    if report_path:
+        write_report(report, report_path)
+    return report

@@ -1,0 +1,97 @@
+"""The ortho options of a batch job: their defaults and the parser of each value as a manifest
+cell (a string) or a JSON value gives it (see docs/batch.md)."""
+
+from __future__ import annotations
+
+from ..ortho.options import DEM_RESAMPLING, MODES, RESAMPLING, parse_creation_options
+
+ORTHO_DEFAULTS: dict = {
+    "crs": "utm", "res": None, "bounds": None, "resampling": "bilinear", "mode": "grid",
+    "tolerance": 0.01, "nodata": None, "co": {}, "cog": False, "tile": 512,
+    "dem-resampling": "bilinear", "device": None,
+}
+
+
+def _bad(what: str, v: object) -> ValueError:
+    return ValueError(f"expected {what}, got {v!r}")
+
+
+def _p_float(v: object, positive: bool = False) -> float:
+    try:
+        x = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise _bad("a number" + (" > 0" if positive else ""), v) from None
+    if isinstance(v, bool) or (positive and not x > 0):
+        raise _bad("a number" + (" > 0" if positive else ""), v)
+    return x
+
+
+def _p_positive(v: object) -> float:
+    return _p_float(v, positive=True)
+
+
+def _p_bounds(v: object) -> tuple[float, float, float, float]:
+    parts = v.replace(",", " ").split() if isinstance(v, str) else v
+    if not isinstance(parts, list | tuple) or len(parts) != 4:
+        raise _bad("4 numbers W S E N", v)
+    b = tuple(_p_float(x) for x in parts)
+    if not (b[0] < b[2] and b[1] < b[3]):
+        raise _bad("W < E and S < N", v)
+    return b  # type: ignore[return-value]
+
+
+def _p_choice(choices: tuple[str, ...]):
+    def parse(v: object) -> str:
+        if not isinstance(v, str) or v.strip().lower() not in choices:
+            raise _bad("one of " + ", ".join(choices), v)
+        return v.strip().lower()
+
+    return parse
+
+
+def _p_int_range(lo: int, hi: int):
+    def parse(v: object) -> int:
+        try:
+            x = float(v)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise _bad(f"an integer {lo}..{hi}", v) from None
+        if isinstance(v, bool) or x != int(x) or not lo <= x <= hi:
+            raise _bad(f"an integer {lo}..{hi}", v)
+        return int(x)
+
+    return parse
+
+
+def _p_bool(v: object) -> bool:
+    if isinstance(v, bool):
+        return v
+    s = str(v).strip().lower()
+    if s in ("1", "true", "yes", "y", "on"):
+        return True
+    if s in ("0", "false", "no", "n", "off"):
+        return False
+    raise _bad("true or false", v)
+
+
+def _p_str(v: object) -> str:
+    if not isinstance(v, str) or not v.strip():
+        raise _bad("a string", v)
+    return v.strip()
+
+
+OPTION_PARSERS = {
+    "crs": _p_str,
+    "res": _p_positive,
+    "bounds": _p_bounds,
+    "resampling": _p_choice(RESAMPLING),
+    "mode": _p_choice(MODES),
+    "tolerance": _p_positive,
+    "nodata": _p_float,
+    "co": parse_creation_options,
+    "cog": _p_bool,
+    "tile": _p_int_range(16, 4096),
+    "dem-resampling": _p_choice(DEM_RESAMPLING),
+    "device": _p_str,
+}
+"""Each ortho option by its command-line name: value -> parsed value; ValueError names what was
+expected."""
