@@ -20,9 +20,9 @@ demo: $(STAMP)
 	$(BIN)/orthorect info $(DEMO)/truth.json
 	$(BIN)/orthorect locate $(DEMO)/truth.json --to ground --corners --dem $(DEMO)/dem.tif
 	$(BIN)/orthorect ortho $(DEMO)/image.tif --model $(DEMO)/truth.json --dem $(DEMO)/dem.tif \
-		--out $(DEMO)/ortho.tif --report $(DEMO)/ortho-report.json
+		--out $(DEMO)/ortho.tif --report $(DEMO)/ortho-report.json --overwrite
 	$(BIN)/orthorect compare $(DEMO)/ortho.tif $(DEMO)/texture.tif \
-		--report $(DEMO)/accuracy-report.json
+		--report $(DEMO)/accuracy-report.json --overwrite
 	@echo "ortho: $(DEMO)/ortho.tif  reports: $(DEMO)/ortho-report.json $(DEMO)/accuracy-report.json"
 
 test: $(STAMP)

@@ -20,3 +20,10 @@ class OutOfRangeError(OrthorectError, ValueError):
 
 class EarthOrientationError(OrthorectError, ValueError):
     """Earth orientation parameters are not available for a requested date."""
+
+
+class UsageError(OrthorectError, ValueError):
+    """A value the user gave cannot be used (an option, an output path): nothing was done.
+    The command line exits with status 2 (1 is for work that failed)."""
+
+    exit_code = 2

@@ -10,11 +10,27 @@ from __future__ import annotations
 
 import numpy as np
 import rasterio
+import rasterio.errors
 from rasterio.warp import Resampling, reproject
+
+from .errors import OrthorectError
+
+
+class CompareError(OrthorectError, ValueError):
+    """The two rasters cannot be compared (not georeferenced, no overlap, unreadable)."""
 
 
 def reference_on_grid(reference: str, ortho: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(ortho band 1, reference resampled on the ortho grid, mask of pixels valid in both)."""
+    for name, path in (("ORTHO", ortho), ("REFERENCE", reference)):
+        try:
+            with rasterio.open(path) as ds:
+                crs = ds.crs
+        except rasterio.errors.RasterioIOError as exc:
+            raise CompareError(f"{name} {path}: not a raster GDAL can read ({exc})") from None
+        if crs is None:
+            raise CompareError(f"{name} {path}: not georeferenced (no CRS); compare needs two "
+                               "georeferenced rasters")
     with rasterio.open(ortho) as o:
         a = o.read(1).astype(np.float64)
         valid = o.read_masks(1) > 0
@@ -69,7 +85,8 @@ def compare(ortho: str, reference: str) -> dict:
     """Shift (px, in the ortho's grid) and PSNR of an ortho against its reference."""
     a, b, m = reference_on_grid(reference, ortho)
     if m.sum() < 1024:
-        raise ValueError(f"{ortho} and {reference} overlap on only {int(m.sum())} pixels")
+        raise CompareError(f"{ortho} and {reference} overlap on only {int(m.sum())} valid "
+                           "pixels (at least 1024 are needed)")
     dy, dx = phase_correlation(a, b, m)
     return {"shift_rows_px": dy, "shift_cols_px": dx, "shift_px": float(np.hypot(dy, dx)),
             "psnr_db": float(psnr(a, b, m)), "pixels": int(m.sum())}

@@ -3,12 +3,12 @@ the output is complete, and ``--resume``'s check of both (see docs/batch.md)."""
 
 from __future__ import annotations
 
-import glob
 import hashlib
 import json
 import os
 from pathlib import Path
 
+from ..io.outputs import remove_stale_parts
 from .job import Job
 
 SIDECAR_SUFFIX = ".batch.json"
@@ -62,15 +62,6 @@ def sha256_file(path: str | os.PathLike) -> str:
     return h.hexdigest()
 
 
-def _remove_stale_parts(out: Path) -> None:
-    """Temporary outputs of an earlier attempt of this job (a killed process leaves them)."""
-    for p in out.parent.glob(f".{glob.escape(out.name)}.part-*"):
-        try:
-            p.unlink()
-        except OSError:
-            pass
-
-
 def prepare_output(job: dict) -> str:
     """Before a job writes: no sidecar (not complete until it says so), no stale parts; the
     inputs' fingerprint."""
@@ -79,7 +70,7 @@ def prepare_output(job: dict) -> str:
     side = sidecar_path(out)
     if side.exists():
         side.unlink()
-    _remove_stale_parts(out)
+    remove_stale_parts(out, only_dead=False)  # a job owns its output, on any machine
     return fingerprint(job)
 
 

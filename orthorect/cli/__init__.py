@@ -17,14 +17,55 @@ from .rpc_fit import rpc_fit
 from .simulate import simulate
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP: stops a run as Ctrl-C does (temporaries removed), exit 128 + signal."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, frame):  # noqa: ARG001 - a signal handler's signature
+    raise Terminated(signum)
+
+
+def _catch_signals() -> dict:
+    """SIGTERM and SIGHUP handled as Ctrl-C while a command runs; the previous handlers."""
+    import signal
+
+    old = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is not None:
+            try:
+                old[sig] = signal.signal(sig, _terminate)
+            except ValueError:  # not the main thread (an embedding program): leave them
+                pass
+    return old
+
+
 class _Group(click.Group):
-    """Report orthorect's own errors as one line, not a traceback."""
+    """Report orthorect's own errors as one line, not a traceback: exit status 2 for a usage
+    error (an unusable output path ...), 1 for failed work, 130 on Ctrl-C, 128 + N on signal
+    N (SIGTERM, SIGHUP)."""
 
     def invoke(self, ctx: click.Context):
+        import signal
+
+        old = _catch_signals()
         try:
             return super().invoke(ctx)
         except OrthorectError as exc:
-            raise click.ClickException(str(exc)) from None
+            err = click.ClickException(str(exc))
+            err.exit_code = getattr(exc, "exit_code", 1)
+            raise err from None
+        except KeyboardInterrupt as exc:
+            code = 128 + exc.signum if isinstance(exc, Terminated) else 130
+            click.echo("orthorect: interrupted, nothing half-written was left", err=True)
+            raise click.exceptions.Exit(code) from None
+        finally:
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
 
 
 @click.group(cls=_Group)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import write_json
+from .options import check_paths, overwrite_option, write_json
 
 
 @click.command()
@@ -12,8 +12,10 @@ from .options import write_json
 @click.argument("reference", type=click.Path(exists=True, dir_okay=False))
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Write the comparison (JSON) here.")
-def compare(ortho_path: str, reference: str, report: str | None) -> None:
+@overwrite_option
+def compare(ortho_path: str, reference: str, report: str | None, overwrite: bool) -> None:
     """Geometric shift (phase correlation) and PSNR of ORTHO against a georeferenced REFERENCE."""
+    check_paths({"--report": report}, {"ORTHO": ortho_path, "REFERENCE": reference}, overwrite)
     from ..validate import compare as run
 
     res = run(ortho_path, reference)

@@ -9,6 +9,7 @@ import click
 
 from ..readers import READERS, ProductError, read_product
 from ..scene import save
+from .options import check_paths, overwrite_option
 
 
 @click.command("import")
@@ -18,7 +19,8 @@ from ..scene import save
 @click.option("--format", "fmt", default="auto", show_default=True,
               type=click.Choice(["auto", *READERS]),
               help="Force the product format instead of detecting it from the files.")
-def import_(product: str, out: str, fmt: str) -> None:
+@overwrite_option
+def import_(product: str, out: str, fmt: str, overwrite: bool) -> None:
     """Read a vendor product's metadata into an orthorect-scene/1 model.
 
     \b
@@ -29,6 +31,7 @@ def import_(product: str, out: str, fmt: str) -> None:
 
     The conventions a reader had to choose are printed on stderr.
     """
+    check_paths({"--out": out}, {"PRODUCT": product}, overwrite)
     log = logging.getLogger("orthorect.readers")
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("%(message)s"))

@@ -6,6 +6,8 @@ import sys
 
 import click
 
+from .options import check_paths, overwrite_option
+
 
 @click.command()
 @click.argument("model", type=click.Path(exists=True, dir_okay=False))
@@ -30,9 +32,10 @@ import click
               help="RPC on a DEM: height iterations (GDAL's RPC_MAX_ITERATIONS).")
 @click.option("--rpc-threshold", default=1e-8, show_default=True, type=float,
               help="RPC image -> ground: convergence in px (GDAL's RPC_PIXEL_ERROR_THRESHOLD).")
+@overwrite_option
 def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
            geoid: str | None, height: float | None, corners: bool, use_rpc: bool,
-           rpc_max_iterations: int, rpc_threshold: float) -> None:
+           rpc_max_iterations: int, rpc_threshold: float, overwrite: bool) -> None:
     """Point location with the rigorous model.
 
     \b
@@ -46,6 +49,8 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
 
     if dem and height is not None:
         raise click.UsageError("give either --dem or --height, not both")
+    check_paths({"--out": out}, {"MODEL": model, "--in": inp, "--dem": dem, "--geoid": geoid},
+                overwrite)
     from ..open_model import open_model
 
     if use_rpc:

@@ -21,6 +21,18 @@ def parse_co(values, param_hint: str = "--co") -> dict:
         raise click.BadParameter(str(exc), param_hint=param_hint) from None
 
 
+overwrite_option = click.option(
+    "--overwrite", is_flag=True,
+    help="Replace outputs that exist (otherwise an existing output is refused).")
+
+
+def check_paths(outputs: dict, inputs: dict, overwrite: bool) -> None:
+    """:func:`orthorect.io.outputs.check_outputs` before any work (a usage error, exit 2)."""
+    from ..io.outputs import check_outputs
+
+    check_outputs(outputs, inputs, overwrite)
+
+
 def ortho_options(defaults: bool = True):
     """The ortho options of ``ortho`` (``defaults``: with the ortho defaults) and of ``batch``
     (without: a value left out takes each job's own or the ortho default)."""

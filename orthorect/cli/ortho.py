@@ -6,7 +6,14 @@ import sys
 
 import click
 
-from .options import ProgressLine, ortho_options, parse_co, write_json
+from .options import (
+    ProgressLine,
+    check_paths,
+    ortho_options,
+    overwrite_option,
+    parse_co,
+    write_json,
+)
 
 
 @click.command()
@@ -25,9 +32,10 @@ from .options import ProgressLine, ortho_options, parse_co, write_json
 @ortho_options()
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Write the run report (JSON) here.")
+@overwrite_option
 @click.option("--quiet", is_flag=True, help="No progress bar, no summary.")
 def ortho(image, model, rpc, dem, geoid, out, crs, res, bounds, resampling, mode, tolerance,
-          nodata, co, cog, tile, dem_resampling, device, report, quiet) -> None:
+          nodata, co, cog, tile, dem_resampling, device, report, overwrite, quiet) -> None:
     """Orthorectify IMAGE with its rigorous MODEL onto DEM into a map-projected GeoTIFF.
 
     \b
@@ -40,6 +48,9 @@ def ortho(image, model, rpc, dem, geoid, out, crs, res, bounds, resampling, mode
 
     if (model is None) == (rpc is None):
         raise click.UsageError("give exactly one of --model MODEL and --rpc [RPCFILE]")
+    check_paths({"--out": out, "--report": report},
+                {"IMAGE": image, "--model": model, "--rpc": None if rpc == "@image" else rpc,
+                 "--dem": dem, "--geoid": geoid}, overwrite)
     geomodel = open_model(model=model, rpc=rpc, image=image)
     opts = OrthoOptions.from_mapping({
         "crs": crs, "res": res, "bounds": bounds, "resampling": resampling, "mode": mode,

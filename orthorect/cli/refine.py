@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from ..refine.methods import METHODS, methods_for
+from .options import check_paths, overwrite_option
 
 REFINE_METHODS = list(METHODS)
 RPC_METHODS = methods_for("rpc")
@@ -41,7 +42,9 @@ def _save_rpc(rpc, out: str) -> None:
 @click.option("--rpc", "use_rpc", is_flag=True,
               help="MODEL is an RPC: image-space bias compensation, --method shift|affine; "
                    "--out .RPB/_RPC.TXT (shift) or .json (either).")
-def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc) -> None:
+@overwrite_option
+def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc,
+           overwrite) -> None:
     """Refine MODEL from ground control points (seed 000 LOS correction, seed 001 QDE,
     Grodecki & Dial RPC bias compensation)."""
     from ..dem import Grid
@@ -55,6 +58,9 @@ def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc) 
         if not (use_rpc and method in RPC_METHODS):
             raise click.UsageError("RPC bias compensation is --rpc with --method "
                                    + "|".join(RPC_METHODS))
+    md = str(report)[:-5] + ".md" if report and str(report).endswith(".json") else None
+    check_paths({"--out": out, "--report": report, "--report (Markdown)": md, "--plot": plot},
+                {"MODEL": model, "--gcps": gcps_path, "--geoid": geoid}, overwrite)
     grid = Grid.open(geoid) if geoid else None
     if use_rpc:
         rpc = open_model(rpc=model)

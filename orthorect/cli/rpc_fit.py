@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import write_json
+from .options import check_paths, overwrite_option, write_json
 
 
 @click.command("rpc-fit")
@@ -18,8 +18,11 @@ from .options import write_json
               help="The raw image, for a GeoTIFF output.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Residuals at the fit grid and an independent check grid (JSON).")
-def rpc_fit(model, out, heights, dem, image, report) -> None:
+@overwrite_option
+def rpc_fit(model, out, heights, dem, image, report, overwrite) -> None:
     """Fit a terrain-independent RPC00B to the rigorous MODEL."""
+    check_paths({"--out": out, "--report": report},
+                {"MODEL": model, "--dem": dem, "--image": image}, overwrite)
     from ..rpc.fit import fit_rpc
 
     if heights is None:

@@ -18,13 +18,13 @@ from pyproj import CRS, Transformer
 from pyproj.exceptions import CRSError
 
 from ..dem import Dem
-from ..errors import OrthorectError
+from ..errors import UsageError
 
 LONLAT = CRS.from_epsg(4326)
 
 
-class PlanError(OrthorectError, ValueError):
-    pass
+class PlanError(UsageError):
+    """An output grid option that cannot be used (``--crs`` ...)."""
 
 
 def parse_crs(text: str, lon: float, lat: float) -> CRS:

@@ -10,12 +10,18 @@ from pathlib import Path
 import numpy as np
 import rasterio
 
+from .outputs import part_name, remove_stale_parts
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary sibling of ``path``; rename it onto ``path`` only on success."""
+    """Yield a temporary sibling of ``path``; rename it onto ``path`` only on success.
+
+    Temporaries of ``path`` that a killed run left (their process is gone) are removed first.
+    """
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.part-{os.getpid()}")
+    remove_stale_parts(path)
+    tmp = part_name(path)
     try:
         yield tmp
         os.replace(tmp, path)

@@ -24,6 +24,7 @@ import time
 
 from ..dem import Dem
 from ..geomodel import GeoModel
+from ..io.outputs import check_outputs
 from .options import OrthoError, OrthoOptions, parse_creation_options
 from .plan import OutputPlan, plan_output
 from .prepared_scene import DEVICE_LOCK, PreparedScene, forget_prepared, prepared
@@ -44,6 +45,11 @@ def orthorectify(image: str | os.PathLike, model: GeoModel, dem: str | os.PathLi
     """
     opts = opts or OrthoOptions()
     t_start = time.perf_counter()
+    # no input is ever overwritten, whoever calls (an existing output is replaced: the command
+    # line asks --overwrite for that)
+    check_outputs({"output": out}, {"image": image, "model": model.name, "geoid": geoid,
+                                    "DEM": dem.source if isinstance(dem, Dem) else dem},
+                  overwrite=True)
     with DEVICE_LOCK:
         ps = PreparedScene(image, model, dem, opts, geoid)
         try:

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..errors import OrthorectError
+from ..errors import OrthorectError, UsageError
 
 
 class OrthoError(OrthorectError, ValueError):
     pass
+
+
+class OptionError(OrthoError, UsageError):
+    """An ortho option whose value cannot be used (exit status 2 on the command line)."""
 
 
 RESAMPLING = ("nearest", "bilinear", "bicubic", "lanczos")

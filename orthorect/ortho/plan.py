@@ -13,7 +13,7 @@ from pyproj import Transformer
 from ..dem import Dem
 from ..engine.grids import LONLAT, OutputGrid, default_resolution, parse_crs
 from ..geomodel import GeoModel
-from .options import OrthoError, OrthoOptions
+from .options import OptionError, OrthoOptions
 
 
 def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
@@ -23,18 +23,30 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
     crs = parse_crs(opts.crs, float(np.mean(lon)), float(np.mean(lat)))
     if opts.res is not None:
         if not opts.res > 0:
-            raise OrthoError(f"--res must be > 0, got {opts.res}")
+            raise OptionError(f"--res must be > 0, got {opts.res}")
         res = float(opts.res)
     else:
         gx, gy = model.gsd(float(np.nanmedian(dem.grid.data)))
         res = default_resolution(gx, gy)
         if crs.is_geographic:
             res = res / 111320.0
+    if crs.is_geocentric:
+        raise OptionError(f"--crs {opts.crs}: a geocentric CRS ({crs.name}) has no map plane; "
+                         "give a projected or geographic CRS")
+    x, y = Transformer.from_crs(LONLAT, crs, always_xy=True).transform(lon, lat)
+    scene = (float(np.min(x)), float(np.min(y)), float(np.max(x)), float(np.max(y)))
+    if not np.all(np.isfinite(scene)):
+        raise OptionError(f"--crs {opts.crs}: the scene's footprint has no coordinates in it")
+    bounds = scene
     if opts.bounds is not None:
         bounds = opts.bounds
-    else:
-        x, y = Transformer.from_crs(LONLAT, crs, always_xy=True).transform(lon, lat)
-        bounds = (float(np.min(x)), float(np.min(y)), float(np.max(x)), float(np.max(y)))
+        w, s, e, n = bounds
+        if not (w < e and s < n):
+            raise OptionError(f"--bounds {w:g} {s:g} {e:g} {n:g}: expected W < E and S < N")
+        if w >= scene[2] or e <= scene[0] or s >= scene[3] or n <= scene[1]:
+            raise OptionError(f"--bounds {w:g} {s:g} {e:g} {n:g}: outside the scene, whose "
+                             f"footprint spans x {scene[0]:.1f}..{scene[2]:.1f}, y "
+                             f"{scene[1]:.1f}..{scene[3]:.1f} in {crs.to_string()}")
     return OutputGrid.from_bounds(crs, bounds, res)
 
 

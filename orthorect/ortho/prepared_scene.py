@@ -12,6 +12,7 @@ import threading
 
 import numpy as np
 import rasterio
+import rasterio.errors
 
 from ..dem import Dem
 from ..engine.device import get_engine
@@ -27,7 +28,7 @@ from ..engine.resample import (
 )
 from ..engine.tile import TileKernels
 from ..geomodel import GeoModel
-from .options import MODES, OrthoError, OrthoOptions
+from .options import MODES, OptionError, OrthoOptions
 from .plan import OutputPlan, abs_path, plan_output
 from .source import Source
 from .tiles import tile_geometry, tile_rng
@@ -36,10 +37,25 @@ from .tiles import tile_geometry, tile_rng
 def check_options(opts: OrthoOptions) -> None:
     """Refuse unknown option values before any work, naming the option."""
     if opts.mode not in MODES:
-        raise OrthoError(f"--mode must be grid or exact, got {opts.mode!r}")
+        raise OptionError(f"--mode must be grid or exact, got {opts.mode!r}")
     if opts.resampling not in METHODS:
-        raise OrthoError(f"--resampling {opts.resampling!r}: expected one of "
+        raise OptionError(f"--resampling {opts.resampling!r}: expected one of "
                          f"{list(METHODS)}")
+
+
+def check_nodata_option(nodata: float | None, dtype: str) -> None:
+    """``--nodata`` must be a value of the output type (the image's)."""
+    if nodata is None:
+        return
+    dt = np.dtype(dtype)
+    if dt.kind in "iu":
+        info = np.iinfo(dt)
+        if not (np.isfinite(nodata) and nodata == int(nodata)
+                and info.min <= nodata <= info.max):
+            raise OptionError(f"--nodata {nodata:g}: not a value of the output type {dt} "
+                             f"(integers {info.min}..{info.max})")
+    elif not np.isnan(nodata) and abs(nodata) > np.finfo(dt).max:
+        raise OptionError(f"--nodata {nodata:g}: beyond the range of the output type {dt}")
 
 
 class PreparedScene:
@@ -51,12 +67,16 @@ class PreparedScene:
         check_options(opts)
         self.opts = opts
         d = self.dem = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
-        with rasterio.open(image) as src:
-            self.bands, self.dtype, self.src_nodata = src.count, src.dtypes[0], src.nodata
-            size = self.size = (src.height, src.width)
+        try:
+            with rasterio.open(image) as src:
+                self.bands, self.dtype, self.src_nodata = src.count, src.dtypes[0], src.nodata
+                size = self.size = (src.height, src.width)
+        except rasterio.errors.RasterioIOError as exc:
+            raise OptionError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None
+        check_nodata_option(opts.nodata, self.dtype)
         model = self.model = model.for_image(*size)
         if size != (model.lines, model.samples):
-            raise OrthoError(f"{image}: image is {size[0]} lines x {size[1]} samples but "
+            raise OptionError(f"{image}: image is {size[0]} lines x {size[1]} samples but "
                              f"the model {model.name} says {model.lines} x {model.samples}")
         eng = self.eng = get_engine(opts.device)
         grid = self.grid = plan_output(model, d, opts)

@@ -12,10 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import rasterio
+import rasterio.errors
 from rasterio.windows import Window
 
 from ..io.raster import atomic_path
-from .options import OrthoError, OrthoOptions
+from .options import OptionError, OrthoError, OrthoOptions
 from .plan import OutputPlan
 from .tiles import TileReport
 
@@ -32,8 +33,7 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
     # GDAL's block cache defaults to 5 % of the RAM and holds written blocks until it is full:
     # bound it so that memory follows the tile size, not the scene size
     with atomic_path(out) as tmp, rasterio.Env(GDAL_CACHEMAX=opts.gdal_cache_mb):
-        with rasterio.open(tmp, "w", **plan.profile) as dst, \
-                cf.ThreadPoolExecutor(1) as writer:
+        with _create(tmp, out, plan, opts) as dst, cf.ThreadPoolExecutor(1) as writer:
             writes = []
             try:
                 for (r0, c0, hh, ww), block, rep in blocks:
@@ -64,6 +64,17 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
         **summary,
         "tile_reports": [asdict(r) for r in reports],
     }
+
+
+def _create(tmp: Path, out: Path, plan: OutputPlan, opts: OrthoOptions):
+    """The output dataset opened for writing; GDAL's refusal of a creation option is an error
+    naming the option and the user's path (before any tile is computed)."""
+    try:
+        return rasterio.open(tmp, "w", **plan.profile)
+    except (rasterio.errors.RasterioError, ValueError) as exc:
+        co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
+        raise OptionError(f"--out {out}: GDAL cannot create it with these options"
+                         f"{' (' + co + ')' if co else ''}: {exc}") from None
 
 
 def _summary(reports: list[TileReport], opts: OrthoOptions, meta: dict) -> dict:
