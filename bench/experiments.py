@@ -161,7 +161,7 @@ def zy3_markdown(r: dict) -> str:
     lines = [
         "# Seed 000 on simulated ZY-3 scenes: direct location, then the linear LOS correction",
         "",
-        f"`orthorect experiment zy3-los` — {r['size']} x {r['size']} px nadir, fore and aft "
+        f"`python bench/experiments.py zy3-los` — {r['size']} x {r['size']} px nadir, fore and aft "
         f"views (three-line), image noise {r['image_sigma_px']} px and survey noise "
         f"{r['ground_sigma_m']} m per axis on the points, 3 well-spread control points per "
         "view, the rest check points. Mono: nadir image located at the points' known heights "
@@ -301,7 +301,7 @@ def spot5_markdown(r: dict) -> str:
     lines = [
         "# Seed 001 on a simulated SPOT-5 HRS stereo pair: LS, GR, YM and QDE",
         "",
-        f"`orthorect experiment spot5-qde` — fore and aft views, {r['lines']} lines x "
+        f"`python bench/experiments.py spot5-qde` — fore and aft views, {r['lines']} lines x "
         f"{r['samples']} samples each (~{r['lines'] * 0.00075:.1f} s), 1500 m relief, 27 points "
         f"with {r['image_sigma_px']} px image and {r['ground_sigma_m']} m survey noise; n of "
         "them (spread over the image) are control points, the other 27 - n check points. Per "

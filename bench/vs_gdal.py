@@ -61,8 +61,8 @@ def main() -> None:
         from orthorect.rpc.read import read_rpc
 
         rpc = read_rpc(d / "image_rpc.tif")
-        grid = plan_output(rpc, Dem.open(d / "dem.tif"), OrthoOptions(), size=(args.size,
-                                                                              args.size))
+        grid = plan_output(rpc.for_image(args.size, args.size), Dem.open(d / "dem.tif"),
+                           OrthoOptions())
         bounds = (grid.west, grid.north - grid.height * grid.res,
                   grid.west + grid.width * grid.res, grid.north)
         crs = grid.crs.to_string()

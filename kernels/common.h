@@ -139,7 +139,7 @@ inline double coarse_bilinear(__global const double *g, int cols, int rows, doub
     return (r0[0] * (1.0 - ax) + r0[1] * ax) * (1.0 - ay) + (r1[0] * (1.0 - ax) + r1[1] * ax) * ay;
 }
 
-/* kernel arguments of the tables (orthorect.engine.kernels.DeviceTables.args) */
+/* kernel arguments of the tables (orthorect.engine.inverse.DeviceTables.args) */
 #define TABLE_ARGS                                                                        \
     __global const double *line_pos, __global const double *line_rot, int first_line,    \
         int n_lines, __global const double *psi, int n_det, __constant const double *corr, \

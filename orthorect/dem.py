@@ -29,7 +29,10 @@ class Grid:
     def __init__(self, data: np.ndarray, transform, crs: CRS, source: str = "<memory>"):
         self.data = np.asarray(data, dtype=np.float64)
         self.transform = transform
-        self.crs = CRS.from_user_input(crs)
+        crs = CRS.from_user_input(crs)
+        #: the vertical part of a compound CRS (``EGM96 height`` ...), None when it has none
+        self.vertical = next((c for c in crs.sub_crs_list if c.is_vertical), None)
+        self.crs = crs.sub_crs_list[0] if crs.is_compound else crs  # the cells' plane
         self.source = source
         if transform.b != 0 or transform.d != 0:
             raise DemError(f"{source}: rotated geotransforms are not supported")
@@ -105,12 +108,24 @@ def _nan_range(a: np.ndarray) -> tuple[float, float]:
         return float(np.nanmin(a)), float(np.nanmax(a))
 
 
+def _ellipsoidal(v: CRS) -> bool:
+    """Whether a vertical CRS measures heights above the ellipsoid (rare, but it exists)."""
+    return "ellipsoid" in v.name.lower()
+
+
 class Dem:
     """Ellipsoidal heights from a DEM grid, optionally converted with a geoid grid."""
 
     def __init__(self, grid: Grid, geoid: Grid | None = None):
         self.grid = grid
         self.geoid = geoid
+        v = grid.vertical
+        if v is not None and geoid is None and not _ellipsoidal(v):
+            raise DemError(
+                f"{grid.source}: its CRS says the heights are {v.name} (orthometric), not "
+                "above the ellipsoid; give the geoid grid of that datum with --geoid (e.g. "
+                "egm96_15.gtx for EGM96, egm08_25.gtx for EGM2008) — using them as "
+                "ellipsoidal heights would misplace the image by tens of metres")
         lo, hi = _nan_range(grid.data)
         if not np.isfinite(lo):
             raise DemError(f"{grid.source}: the DEM holds no valid height")
@@ -118,6 +133,22 @@ class Dem:
             glo, ghi = _nan_range(geoid.data)
             lo, hi = lo + glo, hi + ghi
         self.min_height, self.max_height = lo, hi
+
+    @classmethod
+    def flat(cls, height: float, bounds: tuple[float, float, float, float], cells: int = 16
+             ) -> Dem:
+        """A constant ellipsoidal ``height`` (m) over lon/lat ``bounds`` (west, south, east,
+        north, degrees): the surface of ``--height`` (OTB's ``elev.default``, GDAL's
+        ``RPC_HEIGHT``)."""
+        from affine import Affine
+
+        if not np.isfinite(height):
+            raise DemError(f"--height {height!r}: not a finite number")
+        w, so, e, n = bounds
+        dx, dy = (e - w) / cells, (n - so) / cells
+        grid = Grid(np.full((cells, cells), float(height)), Affine(dx, 0, w, 0, -dy, n),
+                    _LONLAT, f"<constant height {height:g} m>")
+        return cls(grid)
 
     @classmethod
     def open(cls, path: str | os.PathLike, geoid: str | os.PathLike | None = None) -> Dem:

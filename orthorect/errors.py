@@ -22,6 +22,10 @@ class EarthOrientationError(OrthorectError, ValueError):
     """Earth orientation parameters are not available for a requested date."""
 
 
+class OrthoError(OrthorectError, ValueError):
+    """An ortho job cannot be done (the inputs do not go together, the DEM misses the scene)."""
+
+
 class UsageError(OrthorectError, ValueError):
     """A value the user gave cannot be used (an option, an output path): nothing was done.
     The command line exits with status 2 (1 is for work that failed)."""

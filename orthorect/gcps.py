@@ -19,6 +19,8 @@ from .errors import OrthorectError
 
 COLUMNS = ("id", "line", "sample", "lon", "lat", "height")
 ROLES = ("control", "check")
+#: heights a ground control point can have (m): the Dead Sea shore to above Everest, with room
+HEIGHT_RANGE = (-1000.0, 10000.0)
 
 
 class GcpError(OrthorectError, ValueError):
@@ -117,6 +119,14 @@ def read_gcps(path: str | os.PathLike, lines: int | None = None, samples: int | 
     lat = np.asarray(vals["lat"])
     bad_lat = np.flatnonzero(np.abs(lat) > 90)
     problems += [f"{ids[i]}: lat {float(lat[i])!r} outside [-90, 90]" for i in bad_lat]
+    lon_ = np.asarray(vals["lon"])
+    bad_lon = np.flatnonzero(~((lon_ >= -180) & (lon_ <= 360)))
+    problems += [f"{ids[i]}: lon {float(lon_[i])!r} outside [-180, 360]" for i in bad_lon]
+    h_ = np.asarray(vals["height"])
+    lo, hi = HEIGHT_RANGE
+    bad_h = np.flatnonzero(~((h_ >= lo) & (h_ <= hi)))
+    problems += [f"{ids[i]}: height {float(h_[i])!r} m outside [{lo:g}, {hi:g}] (no ground "
+                 "point is there)" for i in bad_h]
     if problems:
         raise GcpError(f"{path}: {len(problems)} bad GCP row(s):\n  " + "\n  ".join(problems))
     h = np.asarray(vals["height"])

@@ -19,13 +19,13 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from .earth import geodetic_to_ecef
-from .errors import OrthorectError
+from .errors import OrthoError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .dem import Dem
 
 
-class FootprintError(OrthorectError, ValueError):
+class FootprintError(OrthoError):
     """The DEM does not cover the image footprint."""
 
 
@@ -109,6 +109,12 @@ class GeoModel(ABC):
         image's size (an RPC file alone) takes it; one that does is returned as it is (the
         caller compares)."""
         return self
+
+    def crop(self, line0: int, sample0: int, lines: int, samples: int) -> GeoModel:
+        """The model of a window of this model's image: ``lines`` x ``samples`` pixels whose
+        first is pixel ``(line0, sample0)`` of the full image (a sensor crop)."""
+        raise OrthoError(f"{self.name}: models of kind {self.kind!r} cannot describe a crop "
+                         "of their image yet; give the full image")
 
     def valid(self, line, sample) -> np.ndarray:
         """Image points the model can locate: within the pixel area of the image

@@ -35,7 +35,7 @@ def describe(model: GeoModel, height: float = 0.0) -> dict:
 
 def format_text(d: dict) -> str:
     lines = [
-        f"{d['source']}  ({d['sensor'] or 'unnamed sensor'}, {d['kind']} model)",
+        f"{d['source']}  ({d['sensor'] or 'unnamed sensor'})",
         f"  image            {d['lines']} lines x {d['samples']} samples",
     ]
     if "epoch" in d:

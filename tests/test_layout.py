@@ -104,3 +104,20 @@ def test_every_package_is_in_the_wheel():
     listed = set(conf["tool"]["setuptools"]["packages"])
     found = {n for n, p in _modules().items() if p.name == "__init__.py"}
     assert found - listed == set()
+
+
+def test_the_command_line_starts_without_the_heavy_libraries():
+    """``orthorect --help`` loads no numpy, GDAL, PROJ, OpenCL or Dask (0.1 s, not 0.5 s), and the
+    formats it offers are the readers' own."""
+    import subprocess
+    import sys
+
+    code = ("import sys, orthorect.cli; heavy = [m for m in ('numpy', 'rasterio', 'pyproj', "
+            "'pyopencl', 'dask', 'erfa') if m in sys.modules]; print(heavy)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]"
+    from orthorect.cli.import_ import FORMATS
+    from orthorect.readers import READERS
+
+    assert tuple(READERS) == FORMATS

@@ -165,3 +165,172 @@ def test_a_signal_stops_the_run_cleanly(simulated, tmp_path, sig, code):
     assert p.returncode == code, err
     assert "Traceback" not in err and "interrupted" in err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("out, words", [
+    ("{image}", ["is the input of", "never overwritten"]),
+    ("../../escaped.tif", ["is outside --out-dir"]),
+])
+def test_batch_outputs_stay_in_out_dir_and_never_replace_an_input(scene, tmp_path, out, words):
+    sim, _ = scene
+    before = _sha(sim / "image.tif")
+    man = tmp_path / "jobs.csv"
+    man.write_text("image,model,dem,out\n"
+                   f"{sim / 'image.tif'},{sim / 'truth.json'},{sim / 'dem.tif'},"
+                   f"{out.format(image=sim / 'image.tif')}\n")
+    code, text = _run("batch", man, "--out-dir", tmp_path / "o" / "p", "--quiet")
+    assert code == 2 and "Traceback" not in text, text
+    for w in words:
+        assert w in text, text
+    assert _sha(sim / "image.tif") == before
+    assert not (tmp_path / "escaped.tif").exists()
+
+
+def test_an_absurd_gcp_is_refused_by_its_id(simulated, tmp_path):
+    sim = simulated("zy3-nadir", seed=2)
+    rows = (sim / "gcps.csv").read_text().splitlines()
+    head, first = rows[0], rows[1].split(",")
+    cols = head.split(",")
+    first[cols.index("height")] = "1e308"
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join([head, ",".join(first), *rows[2:]]) + "\n")
+    t0 = time.monotonic()
+    code, text = _run("refine", sim / "scene.json", "--gcps", bad, "--out", tmp_path / "r.json")
+    assert time.monotonic() - t0 < 10
+    assert code != 0 and "Traceback" not in text, text
+    assert f"{first[cols.index('id')]}: height 1e+308 m outside" in text
+    assert not (tmp_path / "r.json").exists()
+
+
+def test_an_output_beyond_the_size_limit_is_refused_at_once(scene, tmp_path):
+    _, cmd = scene
+    for res in ("1e-300", "0.001"):
+        t0 = time.monotonic()
+        code, text = _run(*cmd, "--out", tmp_path / "o.tif", "--res", res)
+        _one_line_error(code, text, 2, f"--res {float(res):g}", "Mpx", "--max-output-mpx")
+        assert time.monotonic() - t0 < 10
+    code, text = _run(*cmd, "--out", tmp_path / "o.tif", "--res", "inf")
+    _one_line_error(code, text, 2, "--res")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_rpc_fit_refuses_a_fit_that_misses_the_model(simulated, tmp_path):
+    sim = simulated("zy3-nadir", seed=2)
+    out = tmp_path / "f.RPB"
+    code, text = _run("rpc-fit", sim / "truth.json", "--out", out, "--max-error", "1e-9")
+    _one_line_error(code, text, 1, "misses the rigorous model", "--max-error 1e-09")
+    assert not out.exists()
+    code, text = _run("rpc-fit", sim / "truth.json", "--out", out, "--heights", "5", "5")
+    _one_line_error(code, text, 1, "--heights 5 5")
+    code, text = _run("rpc-fit", sim / "truth.json", "--out", out)
+    assert code == 0 and out.exists(), text
+
+
+def test_a_dem_with_orthometric_heights_needs_its_geoid(scene, tmp_path):
+    import numpy as np
+    import rasterio
+
+    sim, cmd = scene
+    with rasterio.open(sim / "dem.tif") as ds:
+        z, prof = ds.read(), ds.profile
+    prof.update(crs="EPSG:4326+5773")  # EGM96 heights
+    with rasterio.open(tmp_path / "egm.tif", "w", **prof) as ds:
+        ds.write(z)
+    prof.update(crs="EPSG:4326", dtype="float32")
+    with rasterio.open(tmp_path / "n0.tif", "w", **prof) as ds:  # a geoid with N = 0 here
+        ds.write(np.zeros_like(z, dtype=np.float32))
+    base = [c for c in cmd if c not in (sim / "dem.tif", "--dem")]
+    code, text = _run(*base, "--dem", tmp_path / "egm.tif", "--out", tmp_path / "o.tif")
+    _one_line_error(code, text, 1, "EGM96 height", "--geoid")
+    assert not (tmp_path / "o.tif").exists()
+    code, text = _run(*base, "--dem", tmp_path / "egm.tif", "--geoid", tmp_path / "n0.tif",
+                      "--out", tmp_path / "o.tif")
+    assert code == 0, text
+    code, text = _run(*cmd, "--out", tmp_path / "ref.tif")
+    assert code == 0, text
+    with rasterio.open(tmp_path / "o.tif") as a, rasterio.open(tmp_path / "ref.tif") as b:
+        assert np.array_equal(a.read(), b.read())
+
+
+def test_a_constant_height_instead_of_a_dem(scene, tmp_path):
+    import numpy as np
+    import rasterio
+
+    sim, cmd = scene
+    with rasterio.open(sim / "dem.tif") as ds:
+        prof = ds.profile
+        prof.update(dtype="float32")
+        with rasterio.open(tmp_path / "flat.tif", "w", **prof) as out:
+            out.write(np.full((1, ds.height, ds.width), 700.0, np.float32))
+    base = [c for c in cmd if c not in (sim / "dem.tif", "--dem")]
+    code, text = _run(*base, "--height", "700", "--out", tmp_path / "h.tif", "--mode", "exact")
+    assert code == 0, text
+    code, text = _run(*base, "--dem", tmp_path / "flat.tif", "--out", tmp_path / "d.tif",
+                      "--mode", "exact", "--bounds",
+                      *[str(v) for v in rasterio.open(tmp_path / "h.tif").bounds])
+    assert code == 0, text
+    with rasterio.open(tmp_path / "h.tif") as a, rasterio.open(tmp_path / "d.tif") as b:
+        x, y = a.read(1).astype(float), b.read(1).astype(float)
+    both = (x > 0) & (y > 0)
+    assert both.mean() > 0.5 and np.max(np.abs(x - y)[both]) <= 1  # uint8 rounding at most
+    code, text = _run(*base, "--height", "700", "--dem", sim / "dem.tif", "--out",
+                      tmp_path / "x.tif")
+    assert code == 2 and "exactly one of --dem" in text
+
+
+def test_an_rpc_file_alone_invents_no_image_size(simulated, tmp_path):
+    sim = simulated("zy3-nadir", seed=2)
+    rpb = tmp_path / "s.RPB"
+    assert _run("rpc-fit", sim / "truth.json", "--out", rpb)[0] == 0
+    code, text = _run("locate", rpb, "--rpc", "--to", "ground", "--corners", "--height", "0")
+    _one_line_error(code, text, 1, "states no image size")
+    pts = tmp_path / "p.csv"
+    pts.write_text("line,sample\n10,10\n500,20\n")  # 500 is beyond 2 x LINE_OFF + 1
+    code, text = _run("locate", rpb, "--rpc", "--to", "ground", "--in", pts, "--height", "100")
+    assert code == 0 and "warning" not in text, text
+    assert all(r.split(",")[2] for r in text.strip().splitlines()[1:])  # both located
+
+
+def test_a_sensor_crop_is_placed_by_its_offset(simulated, tmp_path):
+    """A crop whose geotransform is a pure translation (its offset in the full sensor image,
+    no CRS), with the full image's RPC: placed where the full image's ortho has it."""
+    import numpy as np
+    import rasterio
+    from affine import Affine
+
+    sim = simulated("zy3-nadir", seed=2, lines=240, samples=200)
+    rpb = tmp_path / "full.RPB"
+    assert _run("rpc-fit", sim / "truth.json", "--out", rpb)[0] == 0
+    l0, s0, h, w = 60, 50, 120, 110
+    with rasterio.open(sim / "image.tif") as ds:
+        win = ds.read(window=((l0, l0 + h), (s0, s0 + w)))
+        prof = ds.profile
+    prof.update(height=h, width=w, transform=Affine(1, 0, s0, 0, 1, l0), crs=None)
+    with rasterio.open(tmp_path / "crop.tif", "w", **prof) as ds:
+        ds.write(win)
+    res = CliRunner().invoke(main, ["ortho", str(tmp_path / "crop.tif"), "--rpc", str(rpb),
+                                    "--dem", str(sim / "dem.tif"), "--out",
+                                    str(tmp_path / "c.tif"), "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert f"line {l0}, sample {s0}" in res.output  # said once
+    with rasterio.open(tmp_path / "c.tif") as c:
+        bounds = [str(v) for v in c.bounds]
+        crop = c.read(1).astype(float)
+    code, text = _run("ortho", sim / "image.tif", "--rpc", rpb, "--dem", sim / "dem.tif",
+                      "--out", tmp_path / "f.tif", "--bounds", *bounds, "--quiet")
+    assert code == 0, text
+    with rasterio.open(tmp_path / "f.tif") as f:
+        full = f.read(1).astype(float)
+    assert crop.shape == full.shape
+    # away from the crop's edges (the resampling support) the two are the same pixels
+    inner = np.zeros_like(crop, dtype=bool)
+    inner[4:-4, 4:-4] = True
+    both = inner & (crop > 0) & (full > 0)
+    assert both.sum() > 0.5 * (crop > 0).sum()
+    assert np.median(np.abs(crop - full)[both]) == 0 and np.mean(np.abs(crop - full)[both]) < 0.5
+    # --image-offset 0 0: the old behaviour, the crop put where the full image's corner is
+    code, text = _run("ortho", tmp_path / "crop.tif", "--rpc", rpb, "--dem", sim / "dem.tif",
+                      "--out", tmp_path / "z.tif", "--image-offset", "0", "0", "--quiet")
+    assert code == 0, text
+    with rasterio.open(tmp_path / "z.tif") as z:
+        assert z.bounds != c.bounds

@@ -1,4 +1,4 @@
-"""The ``orthorect-scene/1`` loader (``orthorect/scene.py``) against ``shared/scene-model.md``.
+"""The ``orthorect-scene/1`` loader (``orthorect/scene/``) against ``shared/scene-model.md``.
 
 Valid documents come from ``tests/foreign_scenes.py`` (written from the spec, independently of
 the production simulator); malformed ones are small edits of those.  Every malformed input must
@@ -456,7 +456,7 @@ def test_quaternion_signs(kind, start):
 
 # ----------------------------------------------------------------------------------------------
 # further inputs that still escape as raw exceptions or are mishandled (production bugs; see the
-# reasons).  strict=True: when scene.py is fixed these XPASS and the marker must go.
+# reasons).  strict=True: when orthorect/scene/ is fixed these XPASS and the marker must go.
 # ----------------------------------------------------------------------------------------------
 
 

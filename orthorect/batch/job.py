@@ -9,6 +9,7 @@ from pathlib import Path
 
 import click
 
+from ..io.outputs import same_file
 from .values import OPTION_PARSERS, ORTHO_DEFAULTS
 
 PATH_KEYS = ("image", "model", "rpc", "dem", "geoid", "out")
@@ -131,8 +132,19 @@ def validate(rows: list[tuple[str, dict]], base: Path, out_dir: Path | None, def
         errs.extend(e)
         if job is not None:
             jobs.append(job)
+    inputs = {p: f"{j.where}, key {k!r}" for j in jobs
+              for k, p in (("image", j.image), ("model", j.model), ("rpc", j.rpc),
+                           ("dem", j.dem), ("geoid", j.geoid)) if p and p != "@image"}
+    root = (out_dir or base).resolve()
     seen: dict[str, str] = {}
     for j in jobs:
+        hit = next((w for p, w in inputs.items() if same_file(j.out, p)), None)
+        if hit is not None:
+            errs.append(f"{j.where}, key 'out': {j.out} is the input of {hit}; an input is "
+                        "never overwritten")
+        if not Path(j.out).resolve().is_relative_to(root):
+            errs.append(f"{j.where}, key 'out': {j.out} is outside "
+                        f"{'--out-dir' if out_dir else 'the manifest folder'} {root}")
         if j.out in seen:
             errs.append(f"{j.where}, key 'out': {j.out} is also the output of {seen[j.out]}")
         else:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 
 from .._warnings import quiet_warnings
-from ..open_model import open_model
+from ..open_model import model_for_image, open_model
 from ..ortho import OrthoOptions, orthorectify
 from .progress import worker_progress
 from .results import error_text, mark_ok, new_result
@@ -14,8 +14,10 @@ from .sidecar import prepare_output, write_sidecar
 
 
 def job_model(job: dict):
-    """The job's :class:`~orthorect.geomodel.GeoModel` (its scene model or RPC)."""
-    return open_model(model=job["model"], rpc=job["rpc"], image=job["image"])
+    """The job's :class:`~orthorect.geomodel.GeoModel` (its scene model or RPC), for the
+    image's pixels (a crop's offset applied as ``ortho`` applies it)."""
+    model = open_model(model=job["model"], rpc=job["rpc"], image=job["image"])
+    return model_for_image(model, job["image"], from_image=job["rpc"] == "@image")
 
 
 def job_options(job: dict) -> OrthoOptions:

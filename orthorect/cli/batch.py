@@ -9,8 +9,6 @@ from pathlib import Path
 
 import click
 
-from ..batch import check_complete, glob_jobs, read_manifest, run_batch
-from ..batch.report import fmt
 from .options import ProgressLine, ortho_options, parse_co
 
 __all__ = ["batch"]
@@ -32,6 +30,8 @@ def _defaults(opts: dict) -> dict:
 
 
 def _jobs(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern, defaults):
+    from ..batch import glob_jobs, read_manifest
+
     if model_pattern is not None or rpc_pattern is not None:
         if dem is None:
             raise click.UsageError("the glob form needs --dem (a path or a pattern)")
@@ -96,6 +96,9 @@ def batch(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern
     dem-resampling, device). Pattern fields: {path} {dir} {name} {stem} {ext} {parent}
     {reldir}. Exit status 1 when any job failed, 2 when the jobs are invalid (nothing ran).
     """
+    from ..batch import check_complete, run_batch  # (Dask loads only when a batch runs)
+    from ..batch.report import fmt
+
     if workers and scheduler:
         raise click.UsageError("give --workers or --scheduler, not both")
     jobs = _jobs(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern,

@@ -7,9 +7,11 @@ import sys
 
 import click
 
-from ..readers import READERS, ProductError, read_product
-from ..scene import save
 from .options import check_paths, overwrite_option
+
+#: the formats of :data:`orthorect.readers.READERS` (named here so that the command line starts
+#: without loading the readers; a test holds the two equal)
+FORMATS = ("zy3", "pleiades", "spot5-geom", "spot5-dimap")
 
 
 @click.command("import")
@@ -17,7 +19,7 @@ from .options import check_paths, overwrite_option
 @click.option("-o", "--out", "out", required=True, type=click.Path(dir_okay=False),
               help="The scene model to write (orthorect-scene/1 JSON).")
 @click.option("--format", "fmt", default="auto", show_default=True,
-              type=click.Choice(["auto", *READERS]),
+              type=click.Choice(["auto", *FORMATS]),
               help="Force the product format instead of detecting it from the files.")
 @overwrite_option
 def import_(product: str, out: str, fmt: str, overwrite: bool) -> None:
@@ -32,6 +34,9 @@ def import_(product: str, out: str, fmt: str, overwrite: bool) -> None:
     The conventions a reader had to choose are printed on stderr.
     """
     check_paths({"--out": out}, {"PRODUCT": product}, overwrite)
+    from ..readers import ProductError, read_product
+    from ..scene import save
+
     log = logging.getLogger("orthorect.readers")
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("%(message)s"))

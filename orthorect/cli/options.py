@@ -26,6 +26,12 @@ overwrite_option = click.option(
     help="Replace outputs that exist (otherwise an existing output is refused).")
 
 
+def limit_option(name: str, default: float, text: str):
+    """A ``> 0`` limit with its default shown (``--max-error``, ``--max-output-mpx``)."""
+    return click.option(name, default=default, show_default=True,
+                        type=click.FloatRange(0, None, min_open=True), help=text)
+
+
 def check_paths(outputs: dict, inputs: dict, overwrite: bool) -> None:
     """:func:`orthorect.io.outputs.check_outputs` before any work (a usage error, exit 2)."""
     from ..io.outputs import check_outputs
@@ -40,37 +46,40 @@ def ortho_options(defaults: bool = True):
     def d(value):
         return value if defaults else None
 
+    def h(text: str) -> str:  # batch: the value every job takes unless its row says otherwise
+        return text if defaults else "For every job without its own value: " + text
+
     opts = [
         click.option("--crs", default=d("utm"), show_default=defaults,
-                     help="Output CRS: utm (zone of the scene centre) or anything pyproj "
-                          "parses."),
+                     help=h("Output CRS: utm (zone of the scene centre) or anything pyproj "
+                          "parses.")),
         click.option("--res", type=float, default=None,
-                     help="Output resolution in CRS units (default: the GSD, rounded)."),
+                     help=h("Output resolution in CRS units (default: the GSD, rounded).")),
         click.option("--bounds", type=float, nargs=4, default=None, metavar="W S E N",
-                     help="Output bounds in the output CRS (default: the footprint on the "
-                          "DEM)."),
+                     help=h("Output bounds in the output CRS (default: the footprint on the "
+                          "DEM).")),
         click.option("--resampling", default=d("bilinear"), show_default=defaults,
                      type=click.Choice(list(RESAMPLING))),
         click.option("--mode", default=d("grid"), show_default=defaults,
                      type=click.Choice(list(MODES)),
-                     help="grid: 3-D inverse grid with a measured error; exact: the exact "
-                          "inverse per pixel."),
+                     help=h("grid: 3-D inverse grid with a measured error; exact: the exact "
+                          "inverse per pixel.")),
         click.option("--tolerance", default=d(0.01), show_default=defaults, type=float,
-                     help="Grid mode: largest interpolation error allowed (px), measured per "
-                          "tile."),
+                     help=h("Grid mode: largest interpolation error allowed (px), measured per "
+                          "tile.")),
         click.option("--nodata", type=float, default=None,
-                     help="Output nodata (default 0 for integers, NaN for floats)."),
+                     help=h("Output nodata (default 0 for integers, NaN for floats).")),
         click.option("--co", "co", multiple=True, metavar="KEY=VALUE",
-                     help="GeoTIFF creation option (repeatable), e.g. --co COMPRESS=DEFLATE."),
+                     help=h("GeoTIFF creation option (repeatable), e.g. --co COMPRESS=DEFLATE.")),
         click.option("--cog", is_flag=True, default=False if defaults else None,
-                     help="Write a Cloud Optimized GeoTIFF."),
+                     help=h("Write a Cloud Optimized GeoTIFF.")),
         click.option("--tile", default=d(512), show_default=defaults,
-                     type=click.IntRange(16, 4096), help="Output tile size (px)."),
+                     type=click.IntRange(16, 4096), help=h("Output tile size (px).")),
         click.option("--dem-resampling", default=d("bilinear"), show_default=defaults,
                      type=click.Choice(list(DEM_RESAMPLING))),
         click.option("--device", default=None,
-                     help="OpenCL device: P:D or a name substring (default: "
-                          "ORTHORECT_DEVICE)."),
+                     help=h("OpenCL device: P:D or a name substring (default: "
+                          "ORTHORECT_DEVICE).")),
     ]
 
     def decorate(f):

@@ -9,11 +9,25 @@ import click
 from .options import (
     ProgressLine,
     check_paths,
+    limit_option,
     ortho_options,
     overwrite_option,
     parse_co,
     write_json,
 )
+
+
+def _size(image: str) -> tuple[int, int]:
+    import rasterio
+    import rasterio.errors
+
+    from ..errors import UsageError
+
+    try:
+        with rasterio.open(image) as ds:
+            return ds.height, ds.width
+    except rasterio.errors.RasterioIOError as exc:
+        raise UsageError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None
 
 
 @click.command()
@@ -23,19 +37,29 @@ from .options import (
 @click.option("--rpc", "rpc", is_flag=False, flag_value="@image", default=None,
               help="Use an RPC: from this file (.RPB, _RPC.TXT, DIMAP/DG XML, .geom, GeoTIFF), "
                    "or from IMAGE itself when no file is named.")
-@click.option("--dem", required=True, type=click.Path(exists=True, dir_okay=False),
-              help="DEM (ellipsoidal heights unless --geoid).")
+@click.option("--dem", default=None, type=click.Path(exists=True, dir_okay=False),
+              help="DEM (ellipsoidal heights unless --geoid, or its CRS says otherwise).")
+@click.option("--height", "height", type=float, default=None,
+              help="Instead of a DEM: one height for the whole scene (m, ellipsoidal unless "
+                   "--geoid).")
 @click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
               help="Geoid grid (.gtx or GeoTIFF): the DEM heights are orthometric.")
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
               help="Output GeoTIFF.")
+@click.option("--image-offset", type=int, nargs=2, default=None, metavar="LINE SAMPLE",
+              help="IMAGE is a crop of the sensor image the model describes, starting at this "
+                   "pixel (default: read from a crop's pure-translation geotransform; 0 0 to "
+                   "ignore it).")
 @ortho_options()
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Write the run report (JSON) here.")
+@limit_option("--max-output-mpx", 20000.0,
+              "Refuse an output of more megapixels than this (a typo in --res).")
 @overwrite_option
 @click.option("--quiet", is_flag=True, help="No progress bar, no summary.")
-def ortho(image, model, rpc, dem, geoid, out, crs, res, bounds, resampling, mode, tolerance,
-          nodata, co, cog, tile, dem_resampling, device, report, overwrite, quiet) -> None:
+def ortho(image, model, rpc, dem, height, geoid, out, image_offset, crs, res, bounds,
+          resampling, mode, tolerance, nodata, co, cog, tile, dem_resampling, device, report,
+          max_output_mpx, overwrite, quiet) -> None:
     """Orthorectify IMAGE with its rigorous MODEL onto DEM into a map-projected GeoTIFF.
 
     \b
@@ -48,20 +72,42 @@ def ortho(image, model, rpc, dem, geoid, out, crs, res, bounds, resampling, mode
 
     if (model is None) == (rpc is None):
         raise click.UsageError("give exactly one of --model MODEL and --rpc [RPCFILE]")
+    if (dem is None) == (height is None):
+        raise click.UsageError("give exactly one of --dem DEM and --height H")
     check_paths({"--out": out, "--report": report},
                 {"IMAGE": image, "--model": model, "--rpc": None if rpc == "@image" else rpc,
                  "--dem": dem, "--geoid": geoid}, overwrite)
-    geomodel = open_model(model=model, rpc=rpc, image=image)
+    from ..open_model import model_for_image
+
+    geomodel = model_for_image(open_model(model=model, rpc=rpc, image=image), image,
+                               from_image=rpc == "@image",
+                               offset=tuple(image_offset) if image_offset else None,
+                               say=lambda s: click.echo(s, err=True))
     opts = OrthoOptions.from_mapping({
         "crs": crs, "res": res, "bounds": bounds, "resampling": resampling, "mode": mode,
         "tolerance": tolerance, "nodata": nodata, "co": parse_co(co), "cog": cog,
-        "tile": tile, "dem-resampling": dem_resampling, "device": device, "quiet": quiet})
+        "tile": tile, "dem-resampling": dem_resampling, "device": device, "quiet": quiet,
+        "max-output-mpx": max_output_mpx})
     bar = ProgressLine("ortho", "tiles", enabled=not quiet and sys.stderr.isatty())
 
     def progress(done: int, total: int) -> None:
         bar.update(done, total)
 
-    rep = orthorectify(image, geomodel, dem, out, opts, geoid=geoid, progress=progress)
+    surface = dem
+    if height is not None:
+        from ..ortho.plan import flat_dem
+
+        h = height
+        if geoid is not None:  # orthometric: the geoid at the scene centre (N varies slowly)
+            from ..dem import Grid
+
+            c = geomodel.for_image(*_size(image))
+            lc, sc = (c.lines - 1) / 2, (c.samples - 1) / 2
+            lon, lat, _ = c.to_ground([lc], [sc], [height])
+            h = height + float(Grid.open(geoid).sample(lon, lat)[0])
+        surface = flat_dem(geomodel.for_image(*_size(image)), h)
+        geoid = None
+    rep = orthorectify(image, geomodel, surface, out, opts, geoid=geoid, progress=progress)
     if bar.done:
         bar.close()
     if report:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import check_paths, overwrite_option, write_json
+from .options import check_paths, limit_option, overwrite_option, write_json
 
 
 @click.command("rpc-fit")
@@ -18,12 +18,13 @@ from .options import check_paths, overwrite_option, write_json
               help="The raw image, for a GeoTIFF output.")
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Residuals at the fit grid and an independent check grid (JSON).")
+@limit_option("--max-error", 0.1, "Refuse a fit whose check-grid error exceeds this (px).")
 @overwrite_option
-def rpc_fit(model, out, heights, dem, image, report, overwrite) -> None:
+def rpc_fit(model, out, heights, dem, image, report, max_error, overwrite) -> None:
     """Fit a terrain-independent RPC00B to the rigorous MODEL."""
     check_paths({"--out": out, "--report": report},
                 {"MODEL": model, "--dem": dem, "--image": image}, overwrite)
-    from ..rpc.fit import fit_rpc
+    from ..rpc.fit import check_fit, fit_rpc
 
     if heights is None:
         if dem:
@@ -36,6 +37,7 @@ def rpc_fit(model, out, heights, dem, image, report, overwrite) -> None:
     from ..open_model import open_model
 
     rpc, rep = fit_rpc(open_model(model=model), *heights)
+    check_fit(rep, max_error)
     low = str(out).lower()
     if low.endswith(".rpb"):
         from ..rpc.write import write_rpb

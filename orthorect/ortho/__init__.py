@@ -14,35 +14,49 @@ Per tile (``--tile`` px square):
    Memory is bounded by the tile size.
 
 The output is written to a temporary name and renamed at the end: an interrupted run leaves no
-output file.
+output file. The heavy parts (numpy, GDAL, OpenCL) load when first used, so that the command
+line starts fast.
 """
 
 from __future__ import annotations
 
+import importlib
 import os
 import time
 
-from ..dem import Dem
-from ..geomodel import GeoModel
-from ..io.outputs import check_outputs
-from .options import OrthoError, OrthoOptions, parse_creation_options
-from .plan import OutputPlan, plan_output
-from .prepared_scene import DEVICE_LOCK, PreparedScene, forget_prepared, prepared
-from .tiles import TileReport
-from .writer import write_output
+from .options import OptionError, OrthoError, OrthoOptions, parse_creation_options
 
-__all__ = ["DEVICE_LOCK", "OrthoError", "OrthoOptions", "OutputPlan", "PreparedScene",
-           "TileReport", "forget_prepared", "orthorectify", "parse_creation_options",
-           "plan_output", "prepared", "write_output"]
+_LAZY = {"OutputPlan": "plan", "plan_output": "plan", "DEVICE_LOCK": "prepared_scene",
+         "PreparedScene": "prepared_scene", "forget_prepared": "prepared_scene",
+         "prepared": "prepared_scene", "TileReport": "tiles", "write_output": "writer"}
+
+__all__ = ["OptionError", "OrthoError", "OrthoOptions", "orthorectify",
+           "parse_creation_options", *_LAZY]
 
 
-def orthorectify(image: str | os.PathLike, model: GeoModel, dem: str | os.PathLike | Dem,
-                 out: str | os.PathLike, opts: OrthoOptions | None = None,
-                 geoid: str | None = None, progress=None) -> dict:
-    """Orthorectify ``image`` through ``model`` onto ``dem`` into the GeoTIFF ``out``.
+def __getattr__(name: str):
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def orthorectify(image: str | os.PathLike, model, dem, out: str | os.PathLike,
+                 opts: OrthoOptions | None = None, geoid: str | None = None,
+                 progress=None) -> dict:
+    """Orthorectify ``image`` through ``model`` (a :class:`~orthorect.geomodel.GeoModel`) onto
+    ``dem`` (a path or a :class:`~orthorect.dem.Dem`) into the GeoTIFF ``out``.
 
     Returns a report: output grid, timings, throughput, grid error per tile and overall.
     """
+    from ..dem import Dem
+    from ..geomodel import GeoModel
+    from ..io.outputs import check_outputs
+    from .prepared_scene import DEVICE_LOCK, PreparedScene
+    from .writer import write_output
+
+    if not isinstance(model, GeoModel):
+        raise TypeError(f"orthorectify takes a model, not {type(model).__name__} {model!r}: "
+                        "open a file with orthorect.open_model.open_model")
     opts = opts or OrthoOptions()
     t_start = time.perf_counter()
     # no input is ever overwritten, whoever calls (an existing output is replaced: the command

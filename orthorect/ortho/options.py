@@ -1,14 +1,11 @@
-"""The options of an ortho job, and the ``--co`` parser every front end shares."""
+"""The options of an ortho job, and the ``--co`` parser every front end shares (light: no
+numpy, no GDAL; the command line imports it at start-up)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..errors import OrthorectError, UsageError
-
-
-class OrthoError(OrthorectError, ValueError):
-    pass
+from ..errors import OrthoError, UsageError
 
 
 class OptionError(OrthoError, UsageError):
@@ -37,6 +34,7 @@ class OrthoOptions:
     error_samples: int = 64  # sampled pixels per tile for the grid error
     gdal_cache_mb: int = 256  # GDAL block cache while writing (MB)
     quiet: bool = True
+    max_output_mpx: float = 20000.0  # refuse larger outputs (20 Gpx: 141k x 141k px)
 
     @classmethod
     def from_mapping(cls, o: dict) -> OrthoOptions:
@@ -53,7 +51,8 @@ class OrthoOptions:
                    cog=bool(o.get("cog")), device=o.get("device"),
                    tile=o.get("tile") or d.tile,
                    dem_bicubic=o.get("dem-resampling") == "bicubic",
-                   quiet=o.get("quiet", True))
+                   quiet=o.get("quiet", True),
+                   max_output_mpx=o.get("max-output-mpx") or d.max_output_mpx)
 
 
 def parse_creation_options(v: object) -> dict:

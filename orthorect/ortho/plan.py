@@ -12,8 +12,21 @@ from pyproj import Transformer
 
 from ..dem import Dem
 from ..engine.grids import LONLAT, OutputGrid, default_resolution, parse_crs
-from ..geomodel import GeoModel
+from ..geomodel import GeoModel, border_points
 from .options import OptionError, OrthoOptions
+
+
+def flat_dem(model: GeoModel, height: float, margin: float = 0.1) -> Dem:
+    """A constant-height surface under the whole image (its footprint at that height, widened
+    by ``margin`` of its size on each side)."""
+    ll, ss = border_points(model.lines, model.samples)
+    lon, lat, _ = model.to_ground(ll, ss, np.full(ll.size, float(height)))
+    if not np.all(np.isfinite(lon) & np.isfinite(lat)):
+        raise OptionError(f"--height {height:g}: the image's border does not reach that "
+                          "height (lines of sight that miss the Earth)")
+    w, e, s_, n = lon.min(), lon.max(), lat.min(), lat.max()
+    pw, ph = (e - w) * margin + 1e-4, (n - s_) * margin + 1e-4
+    return Dem.flat(float(height), (w - pw, s_ - ph, e + pw, n + ph))
 
 
 def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
@@ -22,8 +35,8 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
     lon, lat = model.footprint(dem)
     crs = parse_crs(opts.crs, float(np.mean(lon)), float(np.mean(lat)))
     if opts.res is not None:
-        if not opts.res > 0:
-            raise OptionError(f"--res must be > 0, got {opts.res}")
+        if not (np.isfinite(opts.res) and opts.res > 0):
+            raise OptionError(f"--res must be a number > 0, got {opts.res}")
         res = float(opts.res)
     else:
         gx, gy = model.gsd(float(np.nanmedian(dem.grid.data)))
@@ -47,7 +60,19 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
             raise OptionError(f"--bounds {w:g} {s:g} {e:g} {n:g}: outside the scene, whose "
                              f"footprint spans x {scene[0]:.1f}..{scene[2]:.1f}, y "
                              f"{scene[1]:.1f}..{scene[3]:.1f} in {crs.to_string()}")
+    check_output_size(bounds, res, opts)
     return OutputGrid.from_bounds(crs, bounds, res)
+
+
+def check_output_size(bounds, res: float, opts: OrthoOptions) -> None:
+    """Refuse an output larger than ``opts.max_output_mpx`` before any work (``--res 1e-300``
+    would otherwise grow without bound)."""
+    w, s, e, n = bounds
+    mpx = ((e - w) / res) * ((n - s) / res) / 1e6
+    if not (np.isfinite(mpx) and mpx <= opts.max_output_mpx):
+        raise OptionError(f"--res {res:g}: the output would be {mpx:.3g} Mpx, more than "
+                          f"--max-output-mpx {opts.max_output_mpx:g}; give a coarser --res, "
+                          "smaller --bounds or raise the limit")
 
 
 @dataclass

@@ -15,7 +15,7 @@ import numpy as np
 from ..earth import ecef_to_geodetic
 from ..model.locate import ground_at_height
 from ..model.sensor import SensorModel
-from .model import Rpc, rpc_terms
+from .model import Rpc, RpcError, rpc_terms
 
 
 def _grid(model: SensorModel, n_xy: int, heights: np.ndarray, offset: float = 0.0):
@@ -69,11 +69,16 @@ def fit_rpc(model: SensorModel, h_min: float, h_max: float, n_xy: int = 21,
             ) -> tuple[Rpc, dict]:
     """An RPC00B of ``model`` over heights ``h_min .. h_max`` and its residual report (px)."""
     if n_heights < 10:
-        raise ValueError("a terrain-independent RPC fit needs at least 10 heights")
-    if not h_max > h_min:
-        raise ValueError(f"empty height range {h_min} .. {h_max}")
+        raise RpcError("a terrain-independent RPC fit needs at least 10 heights")
+    if not (np.isfinite(h_min) and np.isfinite(h_max) and h_max > h_min):
+        raise RpcError(f"--heights {h_min:g} {h_max:g}: an empty height range (MIN < MAX)")
     heights = np.linspace(h_min, h_max, n_heights)
     line, samp, lon, lat, h = _grid(model, n_xy, heights)
+    miss = int(np.sum(~(np.isfinite(lon) & np.isfinite(lat))))
+    if miss:
+        raise RpcError(f"{model.name}: {miss} of {lon.size} lines of sight of the fit grid do "
+                       "not reach the ground (they miss the Earth): no RPC can represent this "
+                       "model")
     off = {"line": (model.lines - 1) / 2.0, "samp": (model.samples - 1) / 2.0,
            "lat": float(np.mean(lat)), "lon": float(np.mean(lon)), "h": (h_min + h_max) / 2.0}
     sc = {"line": max(model.lines / 2.0, 1.0), "samp": max(model.samples / 2.0, 1.0),
@@ -86,7 +91,7 @@ def fit_rpc(model: SensorModel, h_min: float, h_max: float, n_xy: int = 21,
     sn, sd = _solve(t, (samp - off["samp"]) / sc["samp"], reg, iterations)
     rpc = Rpc(ln, ld, sn, sd, off["line"], off["samp"], off["lat"], off["lon"], off["h"],
               sc["line"], sc["samp"], sc["lat"], sc["lon"], sc["h"],
-              source=f"fit of {model.scene.source}")
+              source=f"fit of {model.scene.source}", size=(model.lines, model.samples))
     report = {"heights": [h_min, h_max, n_heights], "grid": n_xy,
               "fit": _residuals(rpc, line, samp, lon, lat, h)}
     check_h = (heights[:-1] + heights[1:]) / 2
@@ -99,3 +104,13 @@ def _residuals(rpc: Rpc, line, samp, lon, lat, h) -> dict:
     e = np.hypot(pl - line, ps - samp)
     return {"points": int(e.size), "max_px": float(e.max()),
             "rms_px": float(np.sqrt(np.mean(e * e)))}
+
+
+def check_fit(report: dict, max_error_px: float) -> None:
+    """Refuse a fit whose independent check grid misses the model by more than
+    ``max_error_px`` (or by NaN): an RPC that far off is no model of the scene."""
+    err = report["check"]["max_px"]
+    if not err <= max_error_px:
+        raise RpcError(f"the RPC misses the rigorous model by {err:.3g} px at its check grid, "
+                       f"more than --max-error {max_error_px:g} px; nothing was written (fit a "
+                       "smaller height range, or raise --max-error)")

@@ -39,8 +39,9 @@ class Rpc(GeoModel):
     :class:`~orthorect.geomodel.GeoModel`.
 
     ``size`` (lines, samples) is the image's when the RPC came with one (read from an image,
-    or set by the caller with :meth:`with_size`); without it the image is taken to span twice
-    the RPC's line and sample offsets. ``tol_px`` and ``max_iter`` are the image → ground
+    fitted to a model, or set by the caller with :meth:`with_size`); an RPC file alone states
+    none, and none is invented: :attr:`lines` then raises, :meth:`valid` accepts every line.
+    ``tol_px`` and ``max_iter`` are the image → ground
     iteration's settings (GDAL's ``RPC_PIXEL_ERROR_THRESHOLD`` and ``RPC_MAX_ITERATIONS``).
     """
 
@@ -86,11 +87,24 @@ class Rpc(GeoModel):
 
     @property
     def lines(self) -> int:
-        return self.size[0] if self.size else int(round(2 * self.line_off + 1))
+        return self._size()[0]
 
     @property
     def samples(self) -> int:
-        return self.size[1] if self.size else int(round(2 * self.samp_off + 1))
+        return self._size()[1]
+
+    def _size(self) -> tuple[int, int]:
+        if self.size is None:  # an RPC file alone does not say its image's size
+            raise RpcError(f"{self.source}: the RPC states no image size; give the image it "
+                           "belongs to (a raster with the RPC, or the image beside the RPC)")
+        return self.size
+
+    def valid(self, line, sample) -> np.ndarray:
+        """Inside the image when its size is known; else every finite point (an RPC covers
+        any line)."""
+        if self.size is None:
+            return np.isfinite(np.asarray(line, float)) & np.isfinite(np.asarray(sample, float))
+        return super().valid(line, sample)
 
     @property
     def name(self) -> str:
@@ -102,6 +116,21 @@ class Rpc(GeoModel):
 
     def for_image(self, lines: int, samples: int) -> Rpc:
         return self.with_size(lines, samples) if self.size is None else self
+
+    def crop(self, line0: int, sample0: int, lines: int, samples: int) -> Rpc:
+        """The RPC of a crop: its image coordinates are the full image's minus the crop's
+        offset, a shift folded into the bias compensation (exact, and evaluated on the device
+        as the bias is)."""
+        if self.size is not None and not (0 <= line0 and 0 <= sample0
+                                           and line0 + lines <= self.size[0]
+                                           and sample0 + samples <= self.size[1]):
+            raise RpcError(f"{self.source}: a crop of {lines} x {samples} at line {line0}, "
+                           f"sample {sample0} is not inside its {self.size[0]} x "
+                           f"{self.size[1]} image")
+        bias = self.bias.copy()
+        bias[0, 0] -= line0
+        bias[1, 0] -= sample0
+        return replace(self, bias=bias, size=(int(lines), int(samples)))
 
     def to_ground(self, line, sample, h) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         lon, lat = self.localize(line, sample, h, tol_px=self.tol_px,
