@@ -21,6 +21,25 @@ import tempfile
 import time
 from pathlib import Path
 
+# The I/O floor of the same job: read the whole source by windows and write an output of the
+# same grid, type, tiling and creation options as orthorect's, with no computation at all.
+IO_FLOOR = r"""
+import sys, warnings
+warnings.simplefilter("ignore")
+import numpy as np, rasterio
+from rasterio.windows import Window
+src, ref, out = sys.argv[1], sys.argv[2], sys.argv[3]
+with rasterio.open(ref) as r:
+    prof = r.profile
+with rasterio.open(src) as s, rasterio.open(out, "w", **prof) as o:
+    blocks = [w for _, w in o.block_windows(1)]
+    total = 0
+    for row in range(0, s.height, 512):
+        total += int(s.read(window=Window(0, row, s.width, min(512, s.height - row)))[0, 0, 0])
+    for w in blocks:
+        o.write(np.full((o.count, int(w.height), int(w.width)), total % 7, o.dtypes[0]), window=w)
+"""
+
 RUN = r"""
 import sys, warnings
 warnings.simplefilter("ignore")
@@ -67,7 +86,8 @@ def main() -> None:
                   grid.west + grid.width * grid.res, grid.north)
         crs = grid.crs.to_string()
         npx = grid.width * grid.height
-        times = {"orthorect": [], "gdalwarp": [], "gdalwarp -et 0": [], "otb": []}
+        times = {"orthorect": [], "I/O floor": [], "gdalwarp": [], "gdalwarp -et 0": [],
+                 "otb": []}
         import os
         import shutil
 
@@ -84,6 +104,10 @@ def main() -> None:
             subprocess.run([sys.executable, "-c", RUN, str(d), str(Path(tmp) / "o.tif")],
                            check=True)
             times["orthorect"].append(time.perf_counter() - t)
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-c", IO_FLOOR, str(d / "image_rpc.tif"),
+                            str(Path(tmp) / "o.tif"), str(Path(tmp) / "io.tif")], check=True)
+            times["I/O floor"].append(time.perf_counter() - t)
             for label, exact in (("gdalwarp", False), ("gdalwarp -et 0", True)):
                 t = time.perf_counter()
                 gdalwarp_rpc(d / "image_rpc.tif", Path(tmp) / "g.tif", d / "dem.tif", crs,
@@ -106,12 +130,16 @@ def main() -> None:
            "output_px": npx, "seconds_median": med,
            "mpx_per_s": {k: npx / v / 1e6 for k, v in med.items()},
            "ratio_vs_gdalwarp": med["gdalwarp"] / med["orthorect"],
-           "ratio_vs_gdalwarp_et0": med["gdalwarp -et 0"] / med["orthorect"], "runs": times}
+           "ratio_vs_gdalwarp_et0": med["gdalwarp -et 0"] / med["orthorect"],
+           "share_of_io_floor": min(times["I/O floor"]) / min(times["orthorect"]),
+           "runs": times}
     print(f"{'job':16s} {'s (median)':>11s} {'Mpx/s':>8s}   ({npx / 1e6:.0f} Mpx output)")
     for k in times:
         print(f"{k:16s} {med[k]:11.2f} {res['mpx_per_s'][k]:8.2f}")
     print(f"ratio orthorect / gdalwarp: {res['ratio_vs_gdalwarp']:.2f}x "
-          f"(vs -et 0: {res['ratio_vs_gdalwarp_et0']:.2f}x)")
+          f"(vs -et 0: {res['ratio_vs_gdalwarp_et0']:.2f}x); orthorect at "
+          f"{100 * res['share_of_io_floor']:.0f} % of the I/O floor's throughput (best runs; "
+          "the process start-up counts on both sides)")
     out = Path(__file__).parent / "results"
     out.mkdir(exist_ok=True)
     (out / f"vs_gdal-{args.size}.json").write_text(json.dumps(res, indent=1) + "\n")

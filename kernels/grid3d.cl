@@ -33,25 +33,58 @@ __kernel void ortho_exact(__global double *out, int width, int height,
     out[2 * i + 1] = ls.y;
 }
 
+/* Lagrange weights at t of K = 1..5 equally spaced levels 0..K-1 (the grid refines up to 5),
+ * written out: no division, no loop with a test per term */
+inline void lagrange_weights(int levels, double t, double *w) {
+    double d0 = t, d1 = t - 1.0, d2 = t - 2.0, d3 = t - 3.0, d4 = t - 4.0;
+    switch (levels) {
+    case 2:
+        w[0] = -d1;
+        w[1] = d0;
+        break;
+    case 3:
+        w[0] = 0.5 * d1 * d2;
+        w[1] = -d0 * d2;
+        w[2] = 0.5 * d0 * d1;
+        break;
+    case 4:
+        w[0] = (-1.0 / 6.0) * d1 * d2 * d3;
+        w[1] = 0.5 * d0 * d2 * d3;
+        w[2] = -0.5 * d0 * d1 * d3;
+        w[3] = (1.0 / 6.0) * d0 * d1 * d2;
+        break;
+    case 5:
+        w[0] = (1.0 / 24.0) * d1 * d2 * d3 * d4;
+        w[1] = (-1.0 / 6.0) * d0 * d2 * d3 * d4;
+        w[2] = 0.25 * d0 * d1 * d3 * d4;
+        w[3] = (-1.0 / 6.0) * d0 * d1 * d2 * d4;
+        w[4] = (1.0 / 24.0) * d0 * d1 * d2 * d3;
+        break;
+    default:
+        w[0] = 1.0;
+    }
+}
+
 /* grid: K levels x gy x gx nodes x 2 (line, sample); node (j, i) at tile pixel (i*gstep, j*gstep);
  * levels h_k = h0 + k*dh: bilinear in x, y, Lagrange through the K levels at height h */
 inline double2 grid_coords(__global const double *grid, int gx, int gy, int levels, double gstep,
                            double h0, double dh, double px, double py, double h) {
-    double fx = px / gstep, fy = py / gstep; /* tile pixels: >= 0 */
+    /* x * (1 / step): the reciprocal of a kernel argument is the same for every work-item, so
+     * the compiler computes it once per work-group (a division per pixel costs ~4x more) */
+    double fx = px * (1.0 / gstep), fy = py * (1.0 / gstep); /* tile pixels: >= 0 */
     int ix = CLAMPI(FLOOR_NONNEG(fx), 0, gx - 2);
     int iy = CLAMPI(FLOOR_NONNEG(fy), 0, gy - 2);
     double ax = fx - ix, ay = fy - iy;
     double w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
-    double t = levels > 1 ? (h - h0) / dh : 0.0;
+    double t = levels > 1 ? (h - h0) * (1.0 / dh) : 0.0;
+    double w[5];
+    lagrange_weights(levels, t, w);
     double l = 0.0, s = 0.0;
     for (int k = 0; k < levels; k++) {
-        double w = 1.0; /* Lagrange weight of level k at t */
-        for (int m = 0; m < levels; m++)
-            if (m != k) w *= (t - m) / (double)(k - m);
         __global const double *q = grid + 2 * ((k * gy + iy) * gx + ix);
         __global const double *q1 = q + 2 * gx;
-        l += w * (w00 * q[0] + w01 * q[2] + w10 * q1[0] + w11 * q1[2]);
-        s += w * (w00 * q[1] + w01 * q[3] + w10 * q1[1] + w11 * q1[3]);
+        l += w[k] * (w00 * q[0] + w01 * q[2] + w10 * q1[0] + w11 * q1[2]);
+        s += w[k] * (w00 * q[1] + w01 * q[3] + w10 * q1[1] + w11 * q1[3]);
     }
     return (double2)(l, s);
 }

@@ -9,27 +9,29 @@ import numpy as np
 from .device import Engine
 
 
-def launch(eng: Engine, name: str, n: int, *args) -> None:
-    """Run a 1-D per-item kernel over ``n`` items (the kernels ignore ids >= n).
+def launch(eng: Engine, name: str, n: int, *args, queue=None, wait_for=None):
+    """Run a 1-D per-item kernel over ``n`` items (the kernels ignore ids >= n) on ``queue``
+    (default: the engine's) after the events ``wait_for``; returns its event.
 
     On CPU devices work-groups of 128 items let PoCL vectorise across work-items (measured:
     2x the throughput of the implementation's default choice); elsewhere the driver chooses.
     """
     import pyopencl as cl
 
+    queue = queue or eng.queue
     local = None
     if eng.device.type & cl.device_type.CPU:
         local = (128,)
         n = -(-n // 128) * 128
     timings = eng.__dict__.get("timings")
     if timings is None:
-        eng.kernel(name)(eng.queue, (max(n, 1),), local, *args)
-        return
-    eng.queue.finish()  # benchmarks: time each kernel alone (engine.timings = {})
+        return eng.kernel(name)(queue, (max(n, 1),), local, *args, wait_for=wait_for)
+    queue.finish()  # benchmarks: time each kernel alone (engine.timings = {})
     t0 = time.perf_counter()
-    eng.kernel(name)(eng.queue, (max(n, 1),), local, *args)
-    eng.queue.finish()
+    ev = eng.kernel(name)(queue, (max(n, 1),), local, *args, wait_for=wait_for)
+    queue.finish()
     timings[name] = timings.get(name, 0.0) + time.perf_counter() - t0
+    return ev
 
 
 def const_buffer(eng: Engine, a: np.ndarray, dtype=np.float64):
@@ -48,10 +50,18 @@ def work_buffer(eng: Engine, nbytes: int):
     return cl.Buffer(eng.context, cl.mem_flags.READ_WRITE, max(int(nbytes), 1))
 
 
-def read_back(eng: Engine, buf, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
-    """The content of a device buffer as a host array of ``shape``."""
+def read_back(eng: Engine, buf, shape: tuple[int, ...], dtype=np.float64, queue=None
+              ) -> np.ndarray:
+    """The content of a device buffer as a host array of ``shape`` (after ``queue``'s work)."""
     import pyopencl as cl
 
     out = np.empty(shape, dtype=dtype)
-    cl.enqueue_copy(eng.queue, out, buf)
+    cl.enqueue_copy(queue or eng.queue, out, buf)
     return out
+
+
+def marker(eng: Engine):
+    """An event that completes when everything enqueued so far on the engine's queue has."""
+    import pyopencl as cl
+
+    return cl.enqueue_marker(eng.queue)

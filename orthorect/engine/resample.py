@@ -111,11 +111,13 @@ def source_window(coords: np.ndarray, method: str, img_lines: int,
 
 def resample_coords(eng: Engine, coords_buf, n: int, src: np.ndarray, row0: int, col0: int,
                     img_lines: int, img_samples: int, method: int, src_nodata: float | None,
-                    dst_nodata: float, out_dtype: str | None = None) -> np.ndarray:
+                    dst_nodata: float, out_dtype: str | None = None, queue=None,
+                    wait_for=None) -> np.ndarray:
     """resample.cl at ``n`` coordinates already on the device (``coords_buf``, n x 2 doubles),
     as is (no window check): ``(bands, n)`` float32, or ``out_dtype`` (an integer type of
     :data:`DEVICE_INT_TYPES`) converted on the device exactly as :func:`to_dtype` converts on
-    the host."""
+    the host. ``queue``, ``wait_for``: where to run, after which events (the pipeline's side
+    queue, after the coordinates are computed)."""
     src = np.ascontiguousarray(src, dtype=np.float32)
     bands, rows, cols = src.shape
     if n == 0:
@@ -126,13 +128,13 @@ def resample_coords(eng: Engine, coords_buf, n: int, src: np.ndarray, row0: int,
            np.int32(rows), np.int32(cols), np.int32(row0), np.int32(col0),
            np.int32(img_lines), np.int32(img_samples), coords_buf, b_out, np.int32(n),
            np.int32(method), np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
-           np.float32(dst_nodata))
+           np.float32(dst_nodata), queue=queue, wait_for=wait_for)
     if out_dtype is None:
-        return read_back(eng, b_out, (bands, n), np.float32)
+        return read_back(eng, b_out, (bands, n), np.float32, queue=queue)
     b_typed = work_buffer(eng, bands * n * np.dtype(out_dtype).itemsize)
     launch(eng, DEVICE_INT_TYPES[out_dtype], bands * n, b_out, b_typed, np.int32(bands * n),
-           np.float64(dst_nodata))
-    return read_back(eng, b_typed, (bands, n), out_dtype)
+           np.float64(dst_nodata), queue=queue)
+    return read_back(eng, b_typed, (bands, n), out_dtype, queue=queue)
 
 
 def resample(src: np.ndarray, row0: int, col0: int, img_lines: int, img_samples: int,
