@@ -49,17 +49,6 @@ class Engine:
         return cache[name]
 
     @property
-    def side_queue(self):
-        """A second in-order queue on the same device: the pipeline resamples tile k on it
-        while the geometry of tile k + 1 runs on :attr:`queue` (an event orders the two)."""
-        q = self.__dict__.get("_side_queue")
-        if q is None:
-            import pyopencl as cl
-
-            q = self.__dict__["_side_queue"] = cl.CommandQueue(self.context, self.device)
-        return q
-
-    @property
     def name(self) -> str:
         d = self.device
         return f"{d.platform.name.strip()} / {d.name.strip()}"

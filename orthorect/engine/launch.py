@@ -59,9 +59,3 @@ def read_back(eng: Engine, buf, shape: tuple[int, ...], dtype=np.float64, queue=
     cl.enqueue_copy(queue or eng.queue, out, buf)
     return out
 
-
-def marker(eng: Engine):
-    """An event that completes when everything enqueued so far on the engine's queue has."""
-    import pyopencl as cl
-
-    return cl.enqueue_marker(eng.queue)

@@ -31,7 +31,7 @@ class OrthoOptions:
     device: str | None = None
     tile: int = 512
     dem_bicubic: bool = False
-    error_samples: int = 64  # sampled pixels per tile for the grid error
+    error_samples: int = 64  # grid error: pixels sampled per 512 x 512 px of tile (>= 64)
     gdal_cache_mb: int = 256  # GDAL block cache while writing (MB)
     quiet: bool = True
     max_output_mpx: float = 20000.0  # refuse larger outputs (20 Gpx: 141k x 141k px)

@@ -7,10 +7,8 @@ tile tasks (:func:`prepared`).
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import os
 import threading
-from collections import deque
 
 import numpy as np
 import rasterio
@@ -19,7 +17,6 @@ import rasterio.errors
 from ..dem import Dem
 from ..engine.device import get_engine
 from ..engine.grids import Geodesy, coarse_grids
-from ..engine.launch import marker
 from ..engine.models import device_model
 from ..engine.resample import (
     DEVICE_INT_TYPES,
@@ -97,58 +94,50 @@ class PreparedScene:
             "model": abs_path(model.name), "dem": abs_path(d.source), "device": eng.name})
 
     def compute(self, tiles, progress=None):
-        """``(tile, block, TileReport)`` for each of ``tiles`` in order.
+        """``(tile, block, TileReport)`` for each of ``tiles`` in order; the source window of a
+        tile is read in a thread while the tile before it is resampled.
 
-        A pipeline of three stages in flight at once: this thread computes the geometry of
-        tile k + 1 (host set-up, grid, error measure: the engine's queue) while a second thread
-        resamples tile k (the engine's side queue, after an event that says tile k's
-        coordinates are done) and the reader thread reads the source window of the next tile.
+        (Tried and not kept: resampling tile k in a second thread on a second queue while the
+        geometry of tile k + 1 runs; on 2 cores with PoCL no gain could be measured, min of 4
+        alternated runs 3.17 s against 2.99 s on a 54 Mpx RPC job.)
         """
         kern, opts = self.kern, self.opts
-        eng = kern.eng
         bands, nodata, size = self.bands, self.nodata, self.size
         # integer outputs are converted on the device (same rule as to_dtype, tested equal)
         on_device = self.dtype in DEVICE_INT_TYPES
         if on_device:
             check_nodata(np.dtype(self.dtype), nodata)
 
-        def finish(tile, tg, fut, ready):
-            r0, c0, hh, ww = tile
+        def finish(job):
+            (r0, c0, hh, ww), tg, fut = job
             data = fut.result() if fut is not None else None
             if data is None:
                 block = np.full((bands, hh * ww), nodata, dtype=self.dtype)
             else:
-                vals = resample_coords(eng, tg.coords, hh * ww, data, tg.window[0],
+                vals = resample_coords(kern.eng, tg.coords, hh * ww, data, tg.window[0],
                                        tg.window[2], size[0], size[1], self.code,
                                        self.src_nodata, nodata,
-                                       out_dtype=self.dtype if on_device else None,
-                                       queue=eng.side_queue, wait_for=[ready])
+                                       out_dtype=self.dtype if on_device else None)
                 block = vals if on_device else to_dtype(vals, self.dtype, nodata)
-            return tile, block.reshape(bands, hh, ww), tg.report
+            return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
 
-        pending: deque = deque()
-        with cf.ThreadPoolExecutor(1, thread_name_prefix="orthorect-resample") as stage:
-            try:
-                for done, tile in enumerate(tiles, start=1):
-                    r0, c0, hh, ww = tile
-                    cg = coarse_grids(self.geo, r0, c0, hh, ww)
-                    tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile),
-                                       self.margin, size)
-                    fut = ready = None
-                    if tg.window is not None:
-                        a0, a1, b0, b1 = tg.window
-                        fut = self.source.submit(a0, b0, a1 - a0, b1 - b0)
-                        ready = marker(eng)
-                    pending.append(stage.submit(finish, tile, tg, fut, ready))
-                    if progress is not None:
-                        progress(done, len(tiles))
-                    while len(pending) > 2:  # bounded: two tiles wait for the resampler
-                        yield pending.popleft().result()
-                while pending:
-                    yield pending.popleft().result()
-            finally:  # a failed writer, Ctrl-C: what waits is dropped, what runs ends
-                for f in pending:
-                    f.cancel()
+        pending = None
+        for done, tile in enumerate(tiles, start=1):
+            r0, c0, hh, ww = tile
+            cg = coarse_grids(self.geo, r0, c0, hh, ww)
+            tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile), self.margin,
+                               size)
+            fut = None
+            if tg.window is not None:
+                a0, a1, b0, b1 = tg.window
+                fut = self.source.submit(a0, b0, a1 - a0, b1 - b0)
+            if pending is not None:
+                yield finish(pending)
+            pending = (tile, tg, fut)
+            if progress is not None:
+                progress(done, len(tiles))
+        if pending is not None:
+            yield finish(pending)
 
     def close(self) -> None:
         """End the source reader (its thread and dataset); the scene can compute again after."""

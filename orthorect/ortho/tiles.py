@@ -116,7 +116,7 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
 
     nodes = nodes_for()
     if opts.mode == "grid":
-        n = min(opts.error_samples, height * width)
+        n = min(error_sample_count(opts.error_samples, height, width), height * width)
         idx = rng.choice(height * width, size=n, replace=False).astype(np.int32)
         exact = kern.exact(cg, height, width, idx=idx)
         ok = np.all(np.isfinite(exact), axis=1)
@@ -143,6 +143,12 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
     if opts.mode == "exact":
         coords = kern.exact_buffer(cg, height, width, start=coords)
     return TileGeometry(coords, win, rep)
+
+
+def error_sample_count(per_512: int, height: int, width: int) -> int:
+    """How many pixels a tile's grid error is measured at: ``per_512`` per 512 x 512 px of
+    tile, at least ``per_512`` (the same density whatever ``--tile``)."""
+    return max(per_512, int(round(per_512 * height * width / 512.0 ** 2)))
 
 
 def tile_rng(tile: tuple[int, int, int, int]) -> np.random.Generator:
