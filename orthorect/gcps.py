@@ -77,10 +77,17 @@ def read_gcps(path: str | os.PathLike, lines: int | None = None, samples: int | 
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise GcpError(f"{path}: cannot read: {exc}") from None
-    rows = list(csv.DictReader(line for line in text.splitlines() if line.strip()))
+    if text.lstrip().startswith(("{", "[")):
+        raise GcpError(f"{path}: a JSON document (GeoJSON?), not a GCP CSV: expected a header "
+                       f"{','.join(COLUMNS)}[,role] and one row per point")
+    try:
+        reader = csv.DictReader(line for line in text.splitlines() if line.strip())
+        rows = list(reader)
+    except csv.Error as exc:  # a NUL byte, a field beyond csv's size limit
+        raise GcpError(f"{path}: not a CSV file: {exc}") from None
     if not rows:
         raise GcpError(f"{path}: no GCP rows (expected a header {','.join(COLUMNS)}[,role])")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in reader.fieldnames]
     missing = [c for c in COLUMNS if c not in header]
     if missing:
         raise GcpError(f"{path}: missing column(s) {', '.join(missing)} (header: "
@@ -90,8 +97,12 @@ def read_gcps(path: str | os.PathLike, lines: int | None = None, samples: int | 
     vals = {c: [] for c in COLUMNS[1:]}
     ids, roles = [], []
     for k, row in enumerate(rows, start=2):
+        extra = row.pop(None, None)  # cells beyond the header's columns
         row = {(a or "").strip(): (b or "").strip() for a, b in row.items()}
         gid = row.get("id") or f"<row {k}>"
+        if extra:
+            problems.append(f"{gid}: {len(extra)} cell(s) beyond the header's "
+                            f"{len(header)} columns (row {k})")
         if gid in seen:
             problems.append(f"{gid}: duplicate id (rows {seen[gid]} and {k})")
         seen[gid] = k

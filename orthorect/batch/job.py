@@ -7,9 +7,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import click
-
-from ..io.outputs import same_file
+from ..errors import UsageError
 from .values import OPTION_PARSERS, ORTHO_DEFAULTS
 
 PATH_KEYS = ("image", "model", "rpc", "dem", "geoid", "out")
@@ -17,10 +15,12 @@ KNOWN_KEYS = ("id",) + PATH_KEYS + tuple(OPTION_PARSERS)
 ALIASES = {"dem_resampling": "dem-resampling", "creation_options": "co"}
 
 
-class ManifestError(click.ClickException):
+class ManifestError(UsageError):
     """Errors found in the jobs before any work: each names the row and the key (exit 2)."""
 
-    exit_code = 2
+    @property
+    def message(self) -> str:  # (as click's exceptions have it: it was one)
+        return str(self)
 
 
 @dataclass
@@ -65,7 +65,7 @@ def _paths(vals: dict, base: Path, out_dir: Path | None, err) -> dict:
         if key not in vals:
             continue
         v = vals[key]
-        if not isinstance(v, str):
+        if not isinstance(v, str) or "\x00" in v:
             err(key, f"expected a path, got {v!r}")
             continue
         if key == "rpc" and v.strip() == "@image":
@@ -122,6 +122,32 @@ def build_job(row: dict, where: str, base: Path, out_dir: Path | None, defaults:
                options=options), []
 
 
+def _inputs_index(inputs: dict[str, str]):
+    """``where(path)``: the input (its ``where``) that ``path`` names -- the same resolved path,
+    or the same inode (a hard link) -- or None; :func:`~orthorect.io.outputs.same_file` for
+    every input at once (one look-up per output, not one per output and input)."""
+    by_path = {str(Path(p).resolve()): w for p, w in inputs.items()}
+    by_inode = {}
+    for p, w in inputs.items():
+        try:
+            st = os.stat(p)
+        except OSError:
+            continue
+        by_inode.setdefault((st.st_dev, st.st_ino), w)
+
+    def where(path: str) -> str | None:
+        hit = by_path.get(str(Path(path).resolve()))
+        if hit is None:
+            try:
+                st = os.stat(path)
+            except OSError:
+                return None
+            hit = by_inode.get((st.st_dev, st.st_ino))
+        return hit
+
+    return where
+
+
 def validate(rows: list[tuple[str, dict]], base: Path, out_dir: Path | None, defaults: dict
              ) -> list[Job]:
     """The jobs of ``(where, row)`` rows, or one :class:`ManifestError` with every row's errors
@@ -137,8 +163,9 @@ def validate(rows: list[tuple[str, dict]], base: Path, out_dir: Path | None, def
                            ("dem", j.dem), ("geoid", j.geoid)) if p and p != "@image"}
     root = (out_dir or base).resolve()
     seen: dict[str, str] = {}
+    is_input = _inputs_index(inputs)
     for j in jobs:
-        hit = next((w for p, w in inputs.items() if same_file(j.out, p)), None)
+        hit = is_input(j.out)
         if hit is not None:
             errs.append(f"{j.where}, key 'out': {j.out} is the input of {hit}; an input is "
                         "never overwritten")

@@ -21,6 +21,8 @@ def _json_rows(text: str, name: str) -> list[tuple[str, dict]]:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ManifestError(f"{name}: not valid JSON: {exc}") from None
+    except RecursionError:
+        raise ManifestError(f"{name}: JSON nested too deeply to be a manifest") from None
     if not isinstance(data, list):
         raise ManifestError(f"{name}: expected a JSON list of objects (one per job)")
     rows = []
@@ -32,6 +34,13 @@ def _json_rows(text: str, name: str) -> list[tuple[str, dict]]:
 
 
 def _csv_rows(text: str, name: str) -> list[tuple[str, dict]]:
+    try:
+        return _csv_table(text, name)
+    except csv.Error as exc:  # a NUL byte, a cell beyond csv's field size limit
+        raise ManifestError(f"{name}: not a CSV file: {exc}") from None
+
+
+def _csv_table(text: str, name: str) -> list[tuple[str, dict]]:
     reader = csv.DictReader(text.splitlines())
     if not reader.fieldnames:
         raise ManifestError(f"{name}: empty manifest (expected a header row)")
@@ -55,6 +64,9 @@ def read_manifest(path: str | os.PathLike, out_dir: str | os.PathLike | None,
         text = p.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise ManifestError(f"{path}: cannot read the manifest: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ManifestError(f"{path}: not a UTF-8 text file (byte {exc.start}: "
+                            f"{exc.object[exc.start:exc.start + 1]!r})") from None
     if p.suffix.lower() == ".json" or text.lstrip().startswith("["):
         rows = _json_rows(text, name)
     else:

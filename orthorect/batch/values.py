@@ -3,6 +3,8 @@ cell (a string) or a JSON value gives it (see docs/batch.md)."""
 
 from __future__ import annotations
 
+import math
+
 from ..ortho.options import DEM_RESAMPLING, MODES, RESAMPLING, parse_creation_options
 
 ORTHO_DEFAULTS: dict = {
@@ -16,18 +18,26 @@ def _bad(what: str, v: object) -> ValueError:
     return ValueError(f"expected {what}, got {v!r}")
 
 
-def _p_float(v: object, positive: bool = False) -> float:
+def _p_float(v: object, positive: bool = False, finite: bool = True) -> float:
+    """A number (``finite``: not NaN or infinite; ``positive``: > 0)."""
+    what = "a number" + (" > 0" if positive else "")
     try:
         x = float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise _bad("a number" + (" > 0" if positive else ""), v) from None
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an int beyond float64
+        raise _bad(what, v) from None
+    if finite and not math.isfinite(x):
+        raise _bad("a finite number" + (" > 0" if positive else ""), v)
     if isinstance(v, bool) or (positive and not x > 0):
-        raise _bad("a number" + (" > 0" if positive else ""), v)
+        raise _bad(what, v)
     return x
 
 
 def _p_positive(v: object) -> float:
     return _p_float(v, positive=True)
+
+
+def _p_nodata(v: object) -> float:
+    return _p_float(v, finite=False)  # NaN is a float output's usual nodata
 
 
 def _p_bounds(v: object) -> tuple[float, float, float, float]:
@@ -53,9 +63,9 @@ def _p_int_range(lo: int, hi: int):
     def parse(v: object) -> int:
         try:
             x = float(v)  # type: ignore[arg-type]
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise _bad(f"an integer {lo}..{hi}", v) from None
-        if isinstance(v, bool) or x != int(x) or not lo <= x <= hi:
+        if isinstance(v, bool) or not lo <= x <= hi or x != int(x):
             raise _bad(f"an integer {lo}..{hi}", v)
         return int(x)
 
@@ -86,7 +96,7 @@ OPTION_PARSERS = {
     "resampling": _p_choice(RESAMPLING),
     "mode": _p_choice(MODES),
     "tolerance": _p_positive,
-    "nodata": _p_float,
+    "nodata": _p_nodata,
     "co": parse_creation_options,
     "cog": _p_bool,
     "tile": _p_int_range(16, 4096),

@@ -24,8 +24,6 @@ def _defaults(opts: dict) -> dict:
         defaults["bounds"] = tuple(defaults["bounds"])
     if opts["co"]:
         defaults["co"] = parse_co(opts["co"])
-    if opts["res"] is not None and not opts["res"] > 0:
-        raise click.BadParameter(f"must be > 0, got {opts['res']}", param_hint="--res")
     return defaults
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import sys
 
 import click
 
@@ -38,9 +37,7 @@ def import_(product: str, out: str, fmt: str, overwrite: bool) -> None:
     from ..scene import save
 
     log = logging.getLogger("orthorect.readers")
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("%(message)s"))
-    handler.setLevel(logging.INFO)
+    handler = _Kept()  # the conventions are said once the product has been read
     level = log.level
     log.addHandler(handler)
     if log.getEffectiveLevel() > logging.INFO:
@@ -53,4 +50,19 @@ def import_(product: str, out: str, fmt: str, overwrite: bool) -> None:
         log.removeHandler(handler)
         log.setLevel(level)
     save(scene, out)
+    for line in handler.lines:
+        click.echo(line, err=True)
     click.echo(f"{kind}: {scene.lines} lines x {scene.samples} samples -> {out}")
+
+
+class _Kept(logging.Handler):
+    """The log lines of a reader, kept to be shown after it succeeded (a product it refuses
+    gets its one error line alone)."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.setFormatter(logging.Formatter("%(message)s"))
+        self.lines: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.lines.append(self.format(record))

@@ -6,10 +6,12 @@ import json
 
 import click
 
+from .options import HEIGHT
+
 
 @click.command()
 @click.argument("model", type=click.Path(exists=True, dir_okay=False))
-@click.option("--height", default=0.0, show_default=True, type=float,
+@click.option("--height", default=0.0, show_default=True, type=HEIGHT,
               help="Reference height for the footprint and GSD (m, ellipsoidal).")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 def info(model: str, height: float, as_json: bool) -> None:

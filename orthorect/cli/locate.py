@@ -6,14 +6,15 @@ import sys
 
 import click
 
-from .options import check_paths, overwrite_option
+from .options import HEIGHT, POSITIVE, check_paths, overwrite_option
 
 
 @click.command()
 @click.argument("model", type=click.Path(exists=True, dir_okay=False))
 @click.option("--to", "to", required=True, type=click.Choice(["ground", "image"]),
               help="ground: line,sample -> lon,lat,height; image: lon,lat,height -> line,sample.")
-@click.option("--in", "inp", type=click.Path(dir_okay=False, allow_dash=True), default=None,
+@click.option("--in", "inp", type=click.Path(exists=True, dir_okay=False, allow_dash=True),
+              default=None,
               help="Input CSV with a header line ('-' for standard input).")
 @click.option("--out", "out", type=click.Path(dir_okay=False, allow_dash=True), default="-",
               show_default=True, help="Output CSV ('-' for standard output).")
@@ -22,15 +23,16 @@ from .options import check_paths, overwrite_option
 @click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
               help="Geoid grid (.gtx or GeoTIFF): heights (CSV in and out, --height, the DEM) "
                    "are orthometric.")
-@click.option("--height", type=float, default=None,
+@click.option("--height", type=HEIGHT, default=None,
               help="Locate every point at this height (m; ellipsoidal unless --geoid).")
 @click.option("--corners", is_flag=True,
               help="Locate the four corner pixel centres and the centre (no --in needed).")
 @click.option("--rpc", "use_rpc", is_flag=True,
               help="MODEL is an RPC (.RPB, _RPC.TXT, DIMAP/DG XML, .geom, or an image with one).")
-@click.option("--rpc-max-iterations", default=50, show_default=True, type=int,
+@click.option("--rpc-max-iterations", default=50, show_default=True,
+              type=click.IntRange(1, 10000),
               help="RPC on a DEM: height iterations (GDAL's RPC_MAX_ITERATIONS).")
-@click.option("--rpc-threshold", default=1e-8, show_default=True, type=float,
+@click.option("--rpc-threshold", default=1e-8, show_default=True, type=POSITIVE,
               help="RPC image -> ground: convergence in px (GDAL's RPC_PIXEL_ERROR_THRESHOLD).")
 @overwrite_option
 def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
@@ -44,6 +46,7 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
     orthorect locate truth.json --to image --in ground.csv --out img.csv
     """
     from ..dem import Dem
+    from ..errors import UsageError
     from ..io.raster import atomic_path
     from ..locate_csv import locate_table, read_table, write_table
 
@@ -75,8 +78,12 @@ def locate(model: str, to: str, inp: str | None, out: str, dem: str | None,
     elif inp == "-":
         text, source = sys.stdin.read(), "<stdin>"
     else:
-        with open(inp, encoding="utf-8") as fh:
-            text, source = fh.read(), inp
+        try:
+            with open(inp, encoding="utf-8") as fh:
+                text, source = fh.read(), inp
+        except (OSError, UnicodeDecodeError) as exc:
+            raise UsageError(f"--in {inp}: not a readable UTF-8 CSV file "
+                             f"({getattr(exc, 'strerror', None) or exc})") from None
     table = read_table(text, source)
     d = Dem.open(dem, geoid) if dem else None
     g = None

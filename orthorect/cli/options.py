@@ -4,6 +4,7 @@ reports."""
 from __future__ import annotations
 
 import json
+import math
 import sys
 import threading
 import time
@@ -11,6 +12,52 @@ import time
 import click
 
 from ..ortho.options import DEM_RESAMPLING, MODES, RESAMPLING, parse_creation_options
+
+#: heights of the ground (m) an option may give: ``orthorect.gcps.HEIGHT_RANGE`` (the Dead Sea
+#: shore to above Everest, with room), and the largest image
+#: (``orthorect.scene.limits.MAX_LINES`` / ``MAX_SAMPLES``); named here so that the command line
+#: starts without numpy (a test holds them equal)
+HEIGHTS = (-1000.0, 10000.0)
+MAX_LINES, MAX_SAMPLES = 10_000_000, 1_000_000
+
+
+class Finite(click.ParamType):
+    """A finite number in ``[lo, hi]`` (``lo_open``: ``> lo``): click's FloatRange lets NaN
+    through, and an infinite ``--res`` or height means nothing. A bad value is a one-line
+    :class:`~orthorect.errors.UsageError` naming the option (exit status 2)."""
+
+    name = "float"
+
+    def __init__(self, lo: float | None = None, hi: float | None = None,
+                 lo_open: bool = False):
+        self.lo, self.hi, self.lo_open = lo, hi, lo_open
+
+    def convert(self, value, param, ctx):
+        from ..errors import UsageError
+
+        name = (param.opts[0] if param is not None and param.opts else
+                getattr(param, "human_readable_name", "value"))
+        try:
+            x = float(value)
+        except (TypeError, ValueError, OverflowError):
+            raise UsageError(f"{name} {value}: not a number") from None
+        if not math.isfinite(x):
+            raise UsageError(f"{name} {value}: not a finite number")
+        if self.lo is not None and (x < self.lo or (self.lo_open and x == self.lo)):
+            raise UsageError(f"{name} {value}: must be {'>' if self.lo_open else '>='} "
+                             f"{self.lo:g}")
+        if self.hi is not None and x > self.hi:
+            raise UsageError(f"{name} {value}: must be <= {self.hi:g}")
+        return x
+
+    def __repr__(self) -> str:
+        return f"Finite({self.lo}, {self.hi})"
+
+
+#: a positive finite number (``--res``, ``--tolerance``, ``--max-error`` ...)
+POSITIVE = Finite(0.0, lo_open=True)
+#: a height of the ground (m)
+HEIGHT = Finite(*HEIGHTS)
 
 
 def parse_co(values, param_hint: str = "--co") -> dict:
@@ -28,8 +75,7 @@ overwrite_option = click.option(
 
 def limit_option(name: str, default: float, text: str):
     """A ``> 0`` limit with its default shown (``--max-error``, ``--max-output-mpx``)."""
-    return click.option(name, default=default, show_default=True,
-                        type=click.FloatRange(0, None, min_open=True), help=text)
+    return click.option(name, default=default, show_default=True, type=POSITIVE, help=text)
 
 
 def check_paths(outputs: dict, inputs: dict, overwrite: bool) -> None:
@@ -53,9 +99,9 @@ def ortho_options(defaults: bool = True):
         click.option("--crs", default=d("utm"), show_default=defaults,
                      help=h("Output CRS: utm (zone of the scene centre) or anything pyproj "
                           "parses.")),
-        click.option("--res", type=float, default=None,
+        click.option("--res", type=POSITIVE, default=None,
                      help=h("Output resolution in CRS units (default: the GSD, rounded).")),
-        click.option("--bounds", type=float, nargs=4, default=None, metavar="W S E N",
+        click.option("--bounds", type=Finite(), nargs=4, default=None, metavar="W S E N",
                      help=h("Output bounds in the output CRS (default: the footprint on the "
                           "DEM).")),
         click.option("--resampling", default=d("bilinear"), show_default=defaults,
@@ -64,7 +110,7 @@ def ortho_options(defaults: bool = True):
                      type=click.Choice(list(MODES)),
                      help=h("grid: 3-D inverse grid with a measured error; exact: the exact "
                           "inverse per pixel.")),
-        click.option("--tolerance", default=d(0.01), show_default=defaults, type=float,
+        click.option("--tolerance", default=d(0.01), show_default=defaults, type=POSITIVE,
                      help=h("Grid mode: largest interpolation error allowed (px), measured per "
                           "tile.")),
         click.option("--nodata", type=float, default=None,

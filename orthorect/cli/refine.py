@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from ..refine.methods import METHODS, methods_for
+from ..refine.methods import METHODS, methods_for, robust_refused
 from .options import check_paths, overwrite_option
 
 REFINE_METHODS = list(METHODS)
@@ -58,6 +58,10 @@ def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc,
         if not (use_rpc and method in RPC_METHODS):
             raise click.UsageError("RPC bias compensation is --rpc with --method "
                                    + "|".join(RPC_METHODS))
+    elif robust and not METHODS[method].robust:
+        from ..errors import UsageError
+
+        raise UsageError(robust_refused(method))
     md = str(report)[:-5] + ".md" if report and str(report).endswith(".json") else None
     check_paths({"--out": out, "--report": report, "--report (Markdown)": md, "--plot": plot},
                 {"MODEL": model, "--gcps": gcps_path, "--geoid": geoid}, overwrite)

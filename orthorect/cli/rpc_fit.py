@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import click
 
-from .options import check_paths, limit_option, overwrite_option, write_json
+from .options import HEIGHT, check_paths, limit_option, overwrite_option, write_json
 
 
 @click.command("rpc-fit")
 @click.argument("model", type=click.Path(exists=True, dir_okay=False))
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
               help="RPC file: .RPB, _RPC.TXT, or .tif (a copy of --image with RPC tags).")
-@click.option("--heights", nargs=2, type=float, default=None, metavar="MIN MAX",
+@click.option("--heights", nargs=2, type=HEIGHT, default=None, metavar="MIN MAX",
               help="Height range (m, ellipsoidal; default: the --dem range, else -100 3000).")
 @click.option("--dem", type=click.Path(exists=True, dir_okay=False), default=None)
 @click.option("--image", type=click.Path(exists=True, dir_okay=False), default=None,

@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import click
 
+from .options import MAX_LINES, MAX_SAMPLES, Finite
+
+#: what the simulator writes into OUTDIR (removed again when a run fails)
+OUTPUTS = ("scene.json", "truth.json", "dem.tif", "texture.tif", "image.tif", "gcps.csv")
+
 
 @click.command()
 @click.argument("outdir", type=click.Path(file_okay=False))
@@ -11,21 +16,23 @@ import click
               type=click.Choice(["zy3-nadir", "zy3-fore", "zy3-aft", "spot5-hrs-fore",
                                  "spot5-hrs-aft"]))
 @click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--lines", default=512, show_default=True, type=click.IntRange(16, None))
-@click.option("--samples", default=512, show_default=True, type=click.IntRange(16, None))
+@click.option("--lines", default=512, show_default=True, type=click.IntRange(16, MAX_LINES))
+@click.option("--samples", default=512, show_default=True,
+              type=click.IntRange(16, MAX_SAMPLES))
 @click.option("--gcps", "n_gcps", default=30, show_default=True, type=click.IntRange(0, None),
               help="Number of ground control + check points.")
 @click.option("--control", "n_control", default=6, show_default=True,
               type=click.IntRange(0, None), help="How many of them are control points.")
-@click.option("--gcp-image-sigma", default=0.3, show_default=True, type=float,
+@click.option("--gcp-image-sigma", default=0.3, show_default=True, type=Finite(0, 100),
               help="Image measurement noise of the GCPs (px).")
-@click.option("--gcp-ground-sigma", default=0.5, show_default=True, type=float,
+@click.option("--gcp-ground-sigma", default=0.5, show_default=True, type=Finite(0, 1000),
               help="Survey noise of the GCPs (m, each axis).")
-@click.option("--relief", default=None, type=float,
+@click.option("--relief", default=None, type=Finite(0, 9000),
               help="Terrain relief in m (default: up to 2000 m, limited by the footprint).")
-@click.option("--lon", default=None, type=float, help="Target longitude (deg).")
-@click.option("--lat", default=None, type=float, help="Target latitude (deg).")
-@click.option("--dem-cell", default=None, type=float,
+@click.option("--lon", default=None, type=Finite(-180, 360), help="Target longitude (deg).")
+@click.option("--lat", default=None, type=Finite(-80, 80),
+              help="Target latitude (deg; the sun-synchronous orbits reach about 81 deg).")
+@click.option("--dem-cell", default=None, type=Finite(1, 1000),
               help="DEM cell size in m (default: 4 GSD, clipped to 8..30 m).")
 @click.option("--no-render", is_flag=True,
               help="Procedural raw image instead of the rendered texture (benchmark scenes).")
@@ -48,12 +55,17 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
     if zy3_aux is not None and not sensor.startswith("zy3-"):
         raise click.UsageError(f"--zy3-aux writes ZY-3 auxiliary files: it needs a zy3-* "
                                f"sensor, not {sensor}")
+    if n_control > n_gcps:
+        from ..errors import UsageError
+
+        raise UsageError(f"--control {n_control}: more control points than the {n_gcps} "
+                         "GCPs (--gcps)")
     opts = SimulationOptions(sensor=sensor, seed=seed, lines=lines, samples=samples,
                              n_gcps=n_gcps, n_control=n_control,
                              gcp_image_sigma=gcp_image_sigma,
                              gcp_ground_sigma=gcp_ground_sigma, relief=relief, lon=lon, lat=lat,
                              dem_cell=dem_cell, render=not no_render)
-    summary = run(outdir, opts)
+    summary = _run_or_clean(outdir, lambda: run(outdir, opts))
     inj = summary["injected"]
     click.echo(f"simulated {sensor} seed {seed}: {lines} x {samples} px, relief "
                f"{summary['relief_m']:.0f} m, {summary['gcps']} GCPs -> {outdir}")
@@ -69,3 +81,21 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
         paths = write_zy3_aux(load(Path(outdir) / "truth.json"), zy3_aux)
         names = ", ".join(p.name for p in paths.values())
         click.echo(f"ZY-3 auxiliary files of truth.json ({names}) -> {zy3_aux}")
+
+
+def _run_or_clean(outdir: str, work):
+    """``work()``; when it fails, what it wrote into ``outdir`` goes again (the files of
+    :data:`OUTPUTS` that were not there before, and the folder if it made it)."""
+    from pathlib import Path
+
+    folder = Path(outdir)
+    made = not folder.exists()
+    before = {n for n in OUTPUTS if (folder / n).exists()}
+    try:
+        return work()
+    except BaseException:
+        for n in set(OUTPUTS) - before:
+            (folder / n).unlink(missing_ok=True)
+        if made and folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+        raise

@@ -40,6 +40,8 @@ def parse(path: Path, *, error: type[Exception], what: str) -> Element:
                     f"declarations and external references are not accepted)") from None
     except ParseError as exc:
         raise error(f"{path}: not well-formed XML ({exc})") from None
+    except (LookupError, ValueError) as exc:  # expat: an unknown or unsupported encoding
+        raise error(f"{path}: cannot read its XML: {exc}") from None
 
 
 def child(node: Element, name: str) -> Element | None:

@@ -16,6 +16,7 @@ from ..earth import EarthRotation, ecef_to_geodetic, geodetic_to_ecef, up_vector
 from ..errors import OutOfRangeError
 from ..geomodel import GeoModel
 from ..scene import SceneModel
+from ..scene.limits import check_limits
 from . import interp
 from .locate import ground_at_height, image_from_ground, intersect_dem
 from .los import line_time as _line_time
@@ -34,6 +35,7 @@ class SensorModel(GeoModel):
     kind = "rigorous"
 
     def __init__(self, scene: SceneModel):
+        check_limits(scene)  # a scene built in memory too: before Earth rotation is tabulated
         self.scene = scene
         self.mounting = mounting_matrix(scene.mounting)
         att, eph = scene.attitude, scene.ephemeris

@@ -10,11 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from ..scene.camera import LookAngles, Mounting
+from ..scene.limits import check_limits, size_problem
 from ..scene.model import SceneModel
 from ..scene.motion import Attitude, EarthOrientation, Ephemeris, Interpolation, LineTime
 from ..scene.parse import sign_consistent
+from ._parse import fail
 
-__all__ = ["epoch_text", "itrf_scene"]
+__all__ = ["check_size", "epoch_text", "itrf_scene"]
 
 
 def epoch_text(epoch: datetime) -> str:
@@ -30,8 +32,9 @@ def itrf_scene(path: Path, *, lines: int, samples: int, epoch: datetime,
                extra: dict) -> SceneModel:
     """The scene of the file ``path``: times in seconds after ``epoch``, a linear line time
     (``reference_time + line_period * (line - reference_line)``), body → ITRF ``quaternions``
-    (made sign-consistent here), ITRF ``positions`` and ``velocities``."""
-    return SceneModel(
+    (made sign-consistent here), ITRF ``positions`` and ``velocities``; the bounds of
+    :mod:`orthorect.scene.limits` checked (a SceneError naming ``path``)."""
+    scene = SceneModel(
         lines=lines,
         samples=samples,
         epoch=epoch_text(epoch),
@@ -48,3 +51,13 @@ def itrf_scene(path: Path, *, lines: int, samples: int, epoch: datetime,
         extra=extra,
         source=str(path),
     )
+    check_limits(scene, lambda key, message: fail(path, key, message))
+    return scene
+
+
+def check_size(path: Path, lines: float, samples: float, keys: tuple[str, str]) -> None:
+    """A product's image size within :mod:`orthorect.scene.limits`' bounds, checked before
+    anything of that size is allocated (``keys``: the file's names for the two)."""
+    problem = size_problem(lines, samples, keys)
+    if problem is not None:
+        raise fail(path, *problem)

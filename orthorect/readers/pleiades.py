@@ -48,7 +48,7 @@ from ..scene.model import SceneModel
 from ..scene.motion import Interpolation
 from ._conventions import convention
 from ._parse import element, fail, numbers, parse_dimap, seconds, text
-from ._scene import itrf_scene
+from ._scene import check_size, itrf_scene
 
 ATTITUDE_SAMPLES = 2001  # samples of the attitude polynomials over OFFSET ± SCALE
 _TIME = re.compile(r"^\s*(\d{4})-(\d{2})-(\d{2})T(\d{2}):(\d{2}):(\d{2}(?:\.\d*)?)Z?\s*$")
@@ -108,6 +108,8 @@ def read_dimap_physical(path: str | os.PathLike) -> SceneModel:
     for name, v in (("NROWS", lines), ("NCOLS", samples)):
         if v != int(v) or v < 2:
             raise fail(path, f"{r}/Raster_Dimensions/{name}", f"not an image size: {v!r}")
+    check_size(path, lines, samples, (f"{r}/Raster_Dimensions/NROWS",
+                                      f"{r}/Raster_Dimensions/NCOLS"))
     lines, samples = int(lines), int(samples)
 
     smc, w = element(path, root, r, "Geometric_Data", "Sensor_Model_Characteristics")

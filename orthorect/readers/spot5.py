@@ -64,7 +64,7 @@ from ..scene.model import SceneModel
 from ..scene.motion import Interpolation
 from ._conventions import convention
 from ._parse import fail, numbers
-from ._scene import itrf_scene
+from ._scene import check_size, itrf_scene
 
 __all__ = ["read_spot5_geom", "attitude_matrix", "orbital_frame", "body_quaternions",
            "parse_keywords"]
@@ -108,12 +108,13 @@ def parse_keywords(path: Path) -> dict[str, str]:
             raise fail(path, f"line {no}", f"not a 'key: value' line: {raw[:80]!r}")
         key, value = m.group(1), m.group(2).strip()
         if value.startswith('"""'):
-            body = value[3:]
-            while '"""' not in body:
+            parts = [value[3:]]  # (joined once: growing one string was quadratic)
+            while '"""' not in parts[-1]:
                 if i >= len(lines):
                     raise fail(path, f"line {no} {key}", 'unterminated """ value')
-                body += " " + lines[i]
+                parts.append(lines[i])
                 i += 1
+            body = " ".join(parts)
             value = body[: body.index('"""')].strip()
         if key in out:
             raise fail(path, f"line {no}", f"duplicate key {key!r}")
@@ -223,6 +224,7 @@ def read_spot5_geom(path: str | os.PathLike) -> SceneModel:
                     f"(type: {k.kv.get('type', '<missing>')!r})")
 
     lines, samples = k.count("number_lines"), k.count("number_samples")
+    check_size(path, lines, samples, ("number_lines", "number_samples"))
     if SP + "sub_image_offset" in k.kv and np.any(k.numbers(SP + "sub_image_offset", 2) != 0):
         raise fail(path, SP + "sub_image_offset", f"a non-zero sub-image offset is not "
                     f"supported: {k.text(SP + 'sub_image_offset')!r}")

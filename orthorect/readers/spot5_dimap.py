@@ -91,8 +91,12 @@ from ..scene.model import SceneModel
 from ..scene.motion import Interpolation
 from ._conventions import convention
 from ._parse import element, fail, parse_dimap, seconds, text
-from ._scene import itrf_scene
+from ._scene import check_size, itrf_scene
 from .spot5 import body_quaternions
+
+#: the largest count (size, index, detector ID) a DIMAP file holds: 2^31 - 1, beyond any
+#: image (the image size has its own bound, :data:`orthorect.scene.limits.MAX_LINES`)
+MAX_COUNT = 2**31 - 1
 
 __all__ = ["read_spot5_dimap", "MAX_ATTITUDE_EXTRAPOLATION", "CONVENTIONS"]
 
@@ -160,6 +164,8 @@ class _Doc:
             raise self.fail(w, f"not an integer: {text[:80]!r}") from None
         if v < minimum:
             raise self.fail(w, f"{v} is less than {minimum}")
+        if v > MAX_COUNT:
+            raise self.fail(w, f"{v} is beyond any count of a DIMAP file (at most {MAX_COUNT})")
         return v
 
     def time(self, node: Element, where: str, *names: str) -> datetime:
@@ -264,6 +270,8 @@ def read_spot5_dimap(path: str | os.PathLike, band: int | None = None) -> SceneM
     # -- image size and sub-image offset -------------------------------------------------------
     samples = doc.count(root, r, "Raster_Dimensions", "NCOLS", minimum=2)
     lines = doc.count(root, r, "Raster_Dimensions", "NROWS", minimum=2)
+    check_size(path, lines, samples, (f"{r}/Raster_Dimensions/NROWS",
+                                      f"{r}/Raster_Dimensions/NCOLS"))
     col_off = row_off = 0
     processing = child(root, "Data_Processing")
     roi = None if processing is None else child(processing, "Regions_Of_Interest")

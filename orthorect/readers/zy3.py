@@ -52,6 +52,7 @@ import numpy as np
 from ..errors import SceneError
 from ..model.los import mounting_matrix
 from ..scene.camera import LookAngles, Mounting
+from ..scene.limits import check_limits
 from ..scene.model import SceneModel
 from ..scene.motion import Attitude, EarthOrientation, Ephemeris, Interpolation, LineTime
 from ..scene.parse import sign_consistent
@@ -178,7 +179,7 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
     convention("zy3", *CONVENTIONS)
     t0 = math.floor(line_tc[0])  # Decimal floor: exact
     epoch = epoch_text(timecode_to_utc(t0))
-    return SceneModel(
+    scene = SceneModel(
         lines=lines,
         samples=int(samples),
         epoch=epoch,
@@ -196,6 +197,11 @@ def read_zy3(folder: str | os.PathLike, samples: int | None = None) -> SceneMode
                "timecode_epoch": float(t0), "nad_mounting": [nad.roll, nad.pitch, nad.yaw]},
         source=str(folder),
     )
+    files = {"image.lines": time_path, "image.samples": cbr_path, "attitude": att_path,
+             "ephemeris": gps_path, "line_time": time_path}
+    check_limits(scene, lambda key, message: fail(
+        next(f for k, f in files.items() if key.startswith(k)), key, message))
+    return scene
 
 
 CONVENTIONS = (

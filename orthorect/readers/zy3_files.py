@@ -24,8 +24,21 @@ __all__ = ["TIME_ORIGIN", "timecode_to_utc", "read_attitude", "read_gps", "read_
            "read_cbr", "read_mounting"]
 
 TIME_ORIGIN = datetime(2009, 1, 1)  # UTC calendar, no leap seconds counted
-_ASSIGN = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(.*?)\s*;?\s*(//.*)?$")
+#: the ``timeCode`` values a product can hold (s): from the count's origin (2009; ZY-3 flies
+#: since 2012) to 2110 -- beyond, a value is corrupted (and no calendar date past year 9999)
+TIMECODE_RANGE = (0.0, 3.2e9)
+_KEY = re.compile(r"\s*([A-Za-z_][A-Za-z0-9_]*)\s*=")
 _BLOCK = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(//.*)?$")
+
+
+def _assignment(line: str) -> tuple[str, str] | None:
+    """``key = value ;  // comment`` -> ``(key, value)``; None for another line. (Split by
+    hand: the one regular expression of it backtracked in cubic time on long runs of blanks.)"""
+    m = _KEY.match(line)
+    if m is None:
+        return None
+    value = line[m.end():].split("//", 1)[0].strip()
+    return m.group(1), (value[:-1].rstrip() if value.endswith(";") else value)
 
 
 def timecode_to_utc(tc: float) -> datetime:
@@ -65,6 +78,10 @@ def _timecode(path: Path, where: str, text: str) -> Decimal:
         raise fail(path, where, f"not a number: {text!r}") from None
     if not d.is_finite():
         raise fail(path, where, f"not a finite number: {text!r}")
+    lo, hi = TIMECODE_RANGE
+    if not lo <= d <= hi:
+        raise fail(path, where, f"{text.strip()} s after 2009-01-01 is no ZY-3 time (expected "
+                   f"{lo:g} .. {hi:g} s, 2009 to 2110)")
     return d
 
 
@@ -94,10 +111,10 @@ def _parse_blocks(path: Path) -> tuple[dict[str, str], list[tuple[str, int, dict
         if m and current is None:
             pending = (m.group(1), no)
             continue
-        m = _ASSIGN.match(line)
-        if not m:
-            raise fail(path, f"line {no}", f"cannot parse {line!r}")
-        (current if current is not None else header)[m.group(1)] = m.group(2).strip()
+        kv = _assignment(line)
+        if kv is None:
+            raise fail(path, f"line {no}", f"cannot parse {line[:80]!r}")
+        (current if current is not None else header)[kv[0]] = kv[1]
     if current is not None or pending is not None:
         raise fail(path, "end of file", "unterminated block")
     return header, blocks
@@ -243,10 +260,10 @@ def read_mounting(path: Path) -> Mounting:
         line = raw.strip()
         if not line:
             continue
-        m = _ASSIGN.match(line)
-        if not m:
-            raise fail(path, f"line {no}", f"cannot parse {line!r}")
-        values[m.group(1)] = m.group(2)
+        kv = _assignment(line)
+        if kv is None:
+            raise fail(path, f"line {no}", f"cannot parse {line[:80]!r}")
+        values[kv[0]] = kv[1]
     angles = {}
     for key in ("roll", "pitch", "yaw"):
         if key not in values:

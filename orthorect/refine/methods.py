@@ -36,12 +36,14 @@ class Method:
 
     ``fit(model, gcps, name, robust=False, **options) -> (refined model, report fields)``. The
     fits import what they use when called: the table itself is read at every start of the CLI.
+    ``robust``: whether the fit can reject outliers (RANSAC).
     """
 
     name: str
     kind: str
     fit: Callable[..., tuple[GeoModel, dict]]
     summary: str
+    robust: bool = False
 
 
 def _los(model: GeoModel, gcps: GcpSet, method: str, robust: bool = False, **options
@@ -63,7 +65,7 @@ def _qde(model: GeoModel, gcps: GcpSet, method: str, robust: bool = False, **opt
     from .qde import fit_qde, to_scene
 
     if robust:
-        raise ValueError("--robust is implemented for the LOS methods only")
+        raise RefineError(robust_refused(method))
     res = fit_qde(model.scene, gcps, method=method, **options)
     if not res.converged:
         raise RefineError(f"{gcps.source}: {method} did not converge (不收敛) after "
@@ -82,8 +84,9 @@ def _rpc_bias(model: GeoModel, gcps: GcpSet, method: str, robust: bool = False
 
 
 METHODS: dict[str, Method] = {m.name: m for m in (
-    Method("los-affine", "rigorous", _los, "seed 000 LOS correction, a + b·line + c·sample"),
-    Method("los-shift", "rigorous", _los, "seed 000 LOS correction, a constant"),
+    Method("los-affine", "rigorous", _los, "seed 000 LOS correction, a + b·line + c·sample",
+           robust=True),
+    Method("los-shift", "rigorous", _los, "seed 000 LOS correction, a constant", robust=True),
     Method("qde", "rigorous", _qde, "seed 001 QDE exterior orientation, Tikhonov + GCV"),
     Method("qde-ls", "rigorous", _qde, "the QDE model by least squares"),
     Method("qde-ridge", "rigorous", _qde, "the QDE model by generalised ridge estimation"),
@@ -100,6 +103,12 @@ def find_method(name: str) -> Method:
     except KeyError:
         raise RefineError(f"unknown refinement method {name!r} (expected one of "
                           f"{', '.join(METHODS)})") from None
+
+
+def robust_refused(method: str) -> str:
+    """The message for a robust fit asked of a method that has none."""
+    return (f"--robust (outlier rejection) is implemented for "
+            f"{', '.join(n for n, m in METHODS.items() if m.robust)} only, not {method}")
 
 
 def methods_for(kind: str) -> list[str]:

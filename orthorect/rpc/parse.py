@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..scene.limits import MAX_LINES, MAX_SAMPLES
 from .model import Rpc, RpcError
 
 PathType = str | PathLike
@@ -34,13 +35,34 @@ DG_NAMES = {key: name.upper() for key, name in RPB_NAMES.items()}
 
 _TEXT_MAX_BYTES = 4 * 1024 * 1024
 
+#: the largest |value| of each offset and scale of a real RPC00B (degrees, metres, pixels):
+#: latitudes and longitudes on the Earth (longitudes 0..360 in some files), a terrain height
+#: (the RPC's mean height; the deepest trench is -11 km, the highest summit 8.8 km) and a
+#: height range far beyond any scene's, and image coordinates of at most the largest image
+#: (:data:`~orthorect.scene.limits.MAX_LINES` x :data:`~orthorect.scene.limits.MAX_SAMPLES`).
+#: A scale is never 0, but its sign is free (Planet's L1B RPCs have a negative LAT_SCALE).
+RPC_BOUNDS = {"LINE_OFF": float(MAX_LINES), "SAMP_OFF": float(MAX_SAMPLES),
+              "LAT_OFF": 90.0, "LONG_OFF": 360.0, "HEIGHT_OFF": 20_000.0,
+              "LINE_SCALE": float(MAX_LINES), "SAMP_SCALE": float(MAX_SAMPLES),
+              "LAT_SCALE": 90.0, "LONG_SCALE": 180.0, "HEIGHT_SCALE": 100_000.0}
+COEFFICIENTS = ("LINE_NUM_COEFF", "LINE_DEN_COEFF", "SAMP_NUM_COEFF", "SAMP_DEN_COEFF")
+#: where an RPC's own centre (LAT_OFF, LONG_OFF, HEIGHT_OFF) may fall in normalised image
+#: coordinates, ``NUM_COEFF[0] / DEN_COEFF[0]``: in its image, i.e. within +-1 (0 for a real
+#: one); 100 leaves room, a denominator of 0 (or 1e-320) does not
+MAX_CENTRE = 100.0
+
+
+class RpcFileNotFound(RpcError, FileNotFoundError):
+    """An RPC file that is not there: a FileNotFoundError (as the readers promise) that the
+    command line reports in one line, as every :class:`~orthorect.errors.OrthorectError`."""
+
 
 def rpc_file(path: PathType) -> Path:
-    """``path`` as a :class:`Path` to an existing file (FileNotFoundError, or an RpcError for a
-    directory)."""
+    """``path`` as a :class:`Path` to an existing file (:class:`RpcFileNotFound`, or an
+    RpcError for a directory)."""
     p = Path(path)
     if not p.exists():
-        raise FileNotFoundError(f"{p}: no such file")
+        raise RpcFileNotFound(f"{p}: no such file")
     if p.is_dir():
         raise RpcError(f"{p}: is a directory, not an RPC file")
     return p
@@ -95,16 +117,42 @@ def rpc00a_to_b(c: np.ndarray) -> np.ndarray:
 def build(src: Path, get: Callable[[str], float], coeffs: Callable[[str], np.ndarray],
           line_shift: float = 0.0, samp_shift: float = 0.0, **extra: object) -> Rpc:
     """An :class:`Rpc` from accessor functions for GDAL's keys; ours = file + shift."""
-    line_off, samp_off = get("LINE_OFF"), get("SAMP_OFF")
+    values = {key: get(key) for key in ("LINE_OFF", "SAMP_OFF")}  # (the order of the errors
+    c = {key: coeffs(key) for key in COEFFICIENTS}  # of a file with several is the order here)
+    values.update((key, get(key)) for key in RPC_BOUNDS if key not in values)
+    check_bounds(src, values, c)
+    line_off, samp_off = values["LINE_OFF"], values["SAMP_OFF"]
     info = {k: v for k, v in extra.items() if v is not None}
     info.update(file_line_off=line_off, file_samp_off=samp_off,
                 origin_shift=(line_shift, samp_shift))
     return Rpc(
-        line_num=coeffs("LINE_NUM_COEFF"), line_den=coeffs("LINE_DEN_COEFF"),
-        samp_num=coeffs("SAMP_NUM_COEFF"), samp_den=coeffs("SAMP_DEN_COEFF"),
+        line_num=c["LINE_NUM_COEFF"], line_den=c["LINE_DEN_COEFF"],
+        samp_num=c["SAMP_NUM_COEFF"], samp_den=c["SAMP_DEN_COEFF"],
         line_off=line_off + line_shift, samp_off=samp_off + samp_shift,
-        lat_off=get("LAT_OFF"), lon_off=get("LONG_OFF"), h_off=get("HEIGHT_OFF"),
-        line_scale=get("LINE_SCALE"), samp_scale=get("SAMP_SCALE"),
-        lat_scale=get("LAT_SCALE"), lon_scale=get("LONG_SCALE"), h_scale=get("HEIGHT_SCALE"),
-        source=str(src), extra=info,
+        lat_off=values["LAT_OFF"], lon_off=values["LONG_OFF"], h_off=values["HEIGHT_OFF"],
+        line_scale=values["LINE_SCALE"], samp_scale=values["SAMP_SCALE"],
+        lat_scale=values["LAT_SCALE"], lon_scale=values["LONG_SCALE"],
+        h_scale=values["HEIGHT_SCALE"], source=str(src), extra=info,
     )
+
+
+def check_bounds(src: Path | str, values: dict[str, float], nums: dict[str, np.ndarray]
+                 ) -> None:
+    """The offsets and scales of an RPC (GDAL's key names) within :data:`RPC_BOUNDS`, and
+    its own centre in its image (``nums``: the coefficients by GDAL's key names)."""
+    for key, top in RPC_BOUNDS.items():
+        v = values[key]
+        if not abs(v) <= top:  # (a zero scale: the Rpc says so)
+            raise RpcError(f"{src}: {key} = {v!r} is no RPC's (|{key}| <= {top:g})")
+    if values["LONG_OFF"] < -180:
+        raise RpcError(f"{src}: LONG_OFF = {values['LONG_OFF']!r} is no longitude (-180 .. "
+                       "360)")
+    for axis in ("LINE", "SAMP"):
+        num, den = nums[f"{axis}_NUM_COEFF"][0], nums[f"{axis}_DEN_COEFF"][0]
+        with np.errstate(all="ignore"):
+            centre = num / den if den != 0 else np.inf
+        if not abs(centre) <= MAX_CENTRE:
+            raise RpcError(f"{src}: {axis}_NUM_COEFF[0] / {axis}_DEN_COEFF[0] = {num!r} / "
+                           f"{den!r}: the RPC's own centre (LAT_OFF, LONG_OFF, HEIGHT_OFF) "
+                           f"falls {centre:.3g} {axis}_SCALEs from {axis}_OFF (a real RPC "
+                           f"puts it in its image: at most {MAX_CENTRE:g})")

@@ -30,7 +30,7 @@ The readers and the writers (:mod:`orthorect.rpc.write`) can all be imported fro
 XML is parsed with :mod:`defusedxml` and DTDs are refused outright, so no entity is ever
 expanded and no external resource is ever fetched. Bad files raise
 :class:`~orthorect.rpc.model.RpcError` naming the file and the missing or bad key; a missing
-file raises :class:`FileNotFoundError`.
+file raises :class:`~orthorect.rpc.parse.RpcFileNotFound`, a :class:`FileNotFoundError`.
 """
 
 from __future__ import annotations
@@ -80,14 +80,16 @@ __all__ = [
 
 # -- GDAL -----------------------------------------------------------------------------------
 
-def rpc_from_rasterio(rpcs: rasterio.rpc.RPC, source: str = "<rasterio>") -> Rpc:
-    """Our :class:`Rpc` from a :class:`rasterio.rpc.RPC` (GDAL convention = ours)."""
-    d = rpcs.to_gdal()
+def rpc_from_gdal_tags(tags: dict, source: str = "<rasterio>") -> Rpc:
+    """Our :class:`Rpc` from GDAL's RPC metadata domain (``LINE_OFF`` ... ``LINE_NUM_COEFF``
+    as strings; GDAL convention = ours): every key and value checked here, so that a
+    malformed one is named (rasterio's own parser stops at the first with a bare
+    ValueError or KeyError)."""
 
     def raw(key: str) -> object:
-        if key not in d:
+        if key not in tags:
             raise RpcError(f"{source}: RPC metadata lacks {key}")
-        return d[key]
+        return tags[key]
 
     def get(key: str) -> float:
         return number(source, key, raw(key))
@@ -95,8 +97,17 @@ def rpc_from_rasterio(rpcs: rasterio.rpc.RPC, source: str = "<rasterio>") -> Rpc
     def coeffs(key: str) -> np.ndarray:
         return numbers(source, key, raw(key))
 
-    return build(Path(source), get, coeffs, format="gdal",
-                 err_bias=rpcs.err_bias, err_rand=rpcs.err_rand)
+    def opt(key: str) -> float | None:
+        return number(source, key, tags[key]) if key in tags else None
+
+    return build(Path(source), get, coeffs, format="gdal", err_bias=opt("ERR_BIAS"),
+                 err_rand=opt("ERR_RAND"))
+
+
+def rpc_from_rasterio(rpcs: rasterio.rpc.RPC, source: str = "<rasterio>") -> Rpc:
+    """Our :class:`Rpc` from a :class:`rasterio.rpc.RPC` (GDAL convention = ours)."""
+    return rpc_from_gdal_tags({k: v if not isinstance(v, list) else " ".join(map(repr, v))
+                               for k, v in rpcs.to_gdal().items() if v is not None}, source)
 
 
 def read_gdal(path: PathType) -> Rpc:
@@ -114,13 +125,13 @@ def read_gdal(path: PathType) -> Rpc:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
             with rasterio.open(p) as ds:
-                rpcs, size = ds.rpcs, (ds.height, ds.width)
+                tags, size = ds.tags(ns="RPC"), (ds.height, ds.width)
     except rasterio.errors.RasterioIOError as e:
         raise RpcError(f"{p}: GDAL cannot open it as a raster ({e})") from None
-    if rpcs is None:
+    if not tags:
         raise RpcError(f"{p}: the raster has no RPC metadata (no RPC tags, no RPC domain, "
                        f"and GDAL found no .RPB / _RPC.TXT / RPC_*.XML sidecar)")
-    rpc = rpc_from_rasterio(rpcs, str(p))
+    rpc = rpc_from_gdal_tags(tags, str(p))
     rpc.size = size  # the image the RPC came with
     return rpc
 
@@ -133,18 +144,42 @@ def read_rpc_json(path: PathType) -> Rpc:
     p = rpc_file(path)
     try:
         d = json.loads(read_text(p))
-        if d.get("format") != RPC_JSON:
-            raise RpcError(f"{p}: not an {RPC_JSON} file (format {d.get('format')!r})")
-        c, o = d["coefficients"], d["offsets_scales"]
-        return Rpc(c["LINE_NUM_COEFF"], c["LINE_DEN_COEFF"], c["SAMP_NUM_COEFF"],
-                   c["SAMP_DEN_COEFF"], o["LINE_OFF"], o["SAMP_OFF"], o["LAT_OFF"],
-                   o["LONG_OFF"], o["HEIGHT_OFF"], o["LINE_SCALE"], o["SAMP_SCALE"],
-                   o["LAT_SCALE"], o["LONG_SCALE"], o["HEIGHT_SCALE"], source=str(p),
-                   bias=d.get("bias", np.zeros((2, 3))))
-    except (KeyError, TypeError, ValueError) as exc:
-        if isinstance(exc, RpcError):
-            raise
-        raise RpcError(f"{p}: bad {RPC_JSON} file: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise RpcError(f"{p}: not valid JSON: {exc}") from None
+    except RecursionError:
+        raise RpcError(f"{p}: JSON nested too deeply to be an RPC") from None
+    if not isinstance(d, dict) or d.get("format") != RPC_JSON:
+        fmt = d.get("format") if isinstance(d, dict) else None
+        raise RpcError(f"{p}: not an {RPC_JSON} file (format {fmt!r})")
+    c, o = d.get("coefficients"), d.get("offsets_scales")
+    if not isinstance(c, dict) or not isinstance(o, dict):
+        raise RpcError(f"{p}: bad {RPC_JSON} file: 'coefficients' and 'offsets_scales' must "
+                       "be objects")
+
+    def get(key: str) -> float:
+        if key not in o:
+            raise RpcError(f"{p}: missing offsets_scales.{key}")
+        if isinstance(o[key], bool) or not isinstance(o[key], int | float):
+            raise RpcError(f"{p}: offsets_scales.{key} = {o[key]!r} is not a number")
+        return number(p, f"offsets_scales.{key}", o[key])
+
+    def coeffs(key: str) -> np.ndarray:
+        v = c.get(key)
+        if not isinstance(v, list) or not all(
+                isinstance(x, int | float) and not isinstance(x, bool) for x in v):
+            raise RpcError(f"{p}: coefficients.{key} must be a list of 20 numbers")
+        return numbers(p, f"coefficients.{key}", " ".join(map(repr, v)))
+
+    rpc = build(p, get, coeffs, format="orthorect-rpc")
+    try:
+        bias = np.asarray(d.get("bias", np.zeros((2, 3))), dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        bias = np.full(1, np.nan)
+    if bias.shape != (2, 3) or not np.all(np.isfinite(bias)):
+        raise RpcError(f"{p}: bias must be 2 rows of 3 finite numbers, got "
+                       f"{str(d.get('bias'))[:60]}")
+    rpc.bias = bias
+    return rpc
 
 
 # -- dispatch -------------------------------------------------------------------------------
@@ -190,10 +225,11 @@ def read_rpc(path: PathType) -> Rpc:
         text = read_text(p)
         if re.search(r"BEGIN_GROUP\s*=\s*IMAGE", text):
             return read_rpb(p)
-        if re.search(r"^\s*([\w.]+\.)?line_num_coeff_00\s*:", text, re.M) or (
+        # (blanks, not \s: from every line start \s* ran over all the empty lines after it)
+        if re.search(r"^[ \t]*([\w.]+\.)?line_num_coeff_00[ \t]*:", text, re.M) or (
                 p.suffix.lower() == ".geom"):
             return read_ossim_geom(p)
-        if re.search(r"^\s*(LINE_NUM_COEFF_1|LINE_OFF)\s*:", text, re.M):
+        if re.search(r"^[ \t]*(LINE_NUM_COEFF_1|LINE_OFF)[ \t]*:", text, re.M):
             return read_rpc_txt(p)
         if p.suffix.lower() == ".rpb":
             return read_rpb(p)

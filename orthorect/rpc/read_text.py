@@ -17,7 +17,8 @@ __all__ = ["read_rpb", "read_rpc_txt", "read_ossim_geom"]
 
 # -- .RPB -----------------------------------------------------------------------------------
 
-_RPB_ITEM = re.compile(r"(\w+)\s*=\s*(\([^)]*\)|\"[^\"]*\"|[^;\n]*)\s*;?", re.S)
+# (a key starts where a word starts: matched from inside a long word, it took quadratic time)
+_RPB_ITEM = re.compile(r"(?<!\w)(\w+)\s*=\s*(\([^)]*\)|\"[^\"]*\"|[^;\n]*)\s*;?", re.S)
 
 
 def _parse_rpb(text: str) -> dict[str, str]:

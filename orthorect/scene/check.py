@@ -6,12 +6,14 @@ from __future__ import annotations
 import json
 import math
 import re
+import stat
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import SceneError
+from .limits import MAX_ARRAY_VALUES
 from .motion import Interpolation
 
 __all__ = ["Checker", "show"]
@@ -116,11 +118,42 @@ class Checker:
         return arr
 
     def _npy(self, name: str, path: str) -> np.ndarray:
+        """The array of an ``.npy`` file, its header checked before anything is allocated: a
+        regular file (a FIFO or a device blocks or never ends), at most
+        :data:`~orthorect.scene.limits.MAX_ARRAY_VALUES` values, and no more than it holds."""
         file = (self.base / name) if self.base else Path(name)
+
+        def bad(message: str) -> SceneError:
+            return self.fail(path, f"array file {str(file)!r}: {message}")
+
         try:
-            return np.load(file, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise self.fail(path, f"cannot read array file {str(file)!r}: {exc}") from None
+            st = file.stat()
+            if not stat.S_ISREG(st.st_mode):
+                raise bad("not a regular file")
+            with open(file, "rb") as fh:
+                try:
+                    version = np.lib.format.read_magic(fh)
+                    read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                            else np.lib.format.read_array_header_2_0)
+                    shape, _, dtype = read(fh)
+                except Exception as exc:  # noqa: BLE001 - numpy's header parser raises
+                    # ValueError, EOFError, tokenize's TokenError, SyntaxError ...
+                    raise bad(f"not an .npy array ({type(exc).__name__}: {exc})") from None
+                count = math.prod(shape)
+                if count > MAX_ARRAY_VALUES:
+                    raise bad(f"declares {count} values (shape {shape}), more than a scene "
+                              f"holds (at most {MAX_ARRAY_VALUES})")
+                held = st.st_size - fh.tell()
+                if count * dtype.itemsize > held:
+                    raise bad(f"declares {count} values of {dtype} (shape {shape}) but holds "
+                              f"{held} bytes")
+                fh.seek(0)
+                return np.load(fh, allow_pickle=False)
+        except SceneError:
+            raise
+        except (OSError, ValueError, EOFError) as exc:  # ValueError: a bad header, a NUL byte
+            why = getattr(exc, "strerror", None) or exc
+            raise self.fail(path, f"cannot read array file {str(file)!r}: {why}") from None
 
     def increasing(self, times: np.ndarray, path: str) -> None:
         steps = np.diff(times)

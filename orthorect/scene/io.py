@@ -24,10 +24,12 @@ def load(path: str | os.PathLike) -> SceneModel:
                          "scene model?)") from None
     try:
         raw = json.loads(text)
+        return from_dict(raw, source=str(path), base=path.parent)
     except json.JSONDecodeError as exc:
         raise SceneError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} "
                          f"column {exc.colno}") from None
-    return from_dict(raw, source=str(path), base=path.parent)
+    except RecursionError:
+        raise SceneError(f"{path}: JSON nested too deeply to be a scene model") from None
 
 
 def save(scene: SceneModel, path: str | os.PathLike) -> None:

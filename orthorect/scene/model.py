@@ -10,8 +10,10 @@ from typing import Any
 
 from .camera import Correction, LookAngles, Mounting
 from .check import Checker, show
+from .limits import check_limits, size_problem
 from .motion import Attitude, EarthOrientation, Ephemeris, LineTime
 from .parse import (
+    check_angles,
     parse_attitude,
     parse_correction,
     parse_eop,
@@ -68,16 +70,20 @@ def from_dict(raw: Any, source: str = "<memory>", base: Path | None = None) -> S
     ck.unknown(image, {"lines", "samples"}, "image")
     lines = ck.integer(ck.need(image, "lines", "image"), "image.lines")
     samples = ck.integer(ck.need(image, "samples", "image"), "image.samples")
+    too_big = size_problem(lines, samples)
+    if too_big:
+        raise ck.fail(*too_big)
     look = parse_look(ck, obj["look_angles"], samples)
     correction = parse_correction(ck, obj.get("correction"))
     if correction is not None and look.kind in ("focal_plane", "look_vectors"):
         raise ck.fail("correction", f"does not apply to look_angles.{look.kind} "
                       "(a reader converts its own corrections)")
+    check_angles(ck, look, correction, lines, samples)
     extra = obj.get("extra", {})
     if not isinstance(extra, dict):
         raise ck.fail("extra", f"expected an object, got {show(extra)}")
     sensor = obj.get("sensor", "")
-    return SceneModel(
+    scene = SceneModel(
         lines=lines,
         samples=samples,
         epoch=parse_epoch(ck, obj["epoch"]),
@@ -92,6 +98,8 @@ def from_dict(raw: Any, source: str = "<memory>", base: Path | None = None) -> S
         extra=copy.deepcopy(extra),
         source=source,
     )
+    check_limits(scene, ck.fail)
+    return scene
 
 
 def _look_dict(la: LookAngles) -> dict:

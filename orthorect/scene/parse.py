@@ -110,6 +110,34 @@ def parse_look(ck: Checker, raw: Any, samples: int) -> LookAngles:
     return LookAngles("table", psi_x=psi_x, psi_y=psi_y)
 
 
+def check_angles(ck: Checker, look: LookAngles, correction: Correction | None, lines: int,
+                 samples: int) -> None:
+    """The look angles of every sample (the polynomial evaluated, the correction added at the
+    first and the last line) below pi/2 in size, as the table form's must be."""
+    if look.kind not in ("table", "polynomial"):
+        return
+    s = np.arange(samples, dtype=np.float64)
+    if look.kind == "table":
+        psi = {"psi_x": look.psi_x, "psi_y": look.psi_y}
+    else:
+        x = (s - look.center) / look.scale
+        with np.errstate(all="ignore"):
+            psi = {k: np.polynomial.polynomial.polyval(x, c)
+                   for k, c in (("psi_x", look.coeffs_x), ("psi_y", look.coeffs_y))}
+    for k, angles in psi.items():
+        checks = [] if look.kind == "table" else [(f"look_angles.polynomial.{k}", "", angles)]
+        if correction is not None:
+            c0, c1, c2 = getattr(correction, k)
+            with np.errstate(all="ignore"):
+                checks += [(f"correction.{k}", f"line {line:g}, ", angles + c0 + c1 * line
+                            + c2 * s) for line in (0.0, lines - 1.0)]
+        for key, at, a in checks:
+            big = np.flatnonzero(~(np.abs(a) < math.pi / 2))
+            if big.size:
+                i = int(big[0])
+                raise ck.fail(key, f"|angle| >= pi/2 rad at {at}sample {i}: {float(a[i])!r}")
+
+
 def parse_mounting(ck: Checker, raw: Any) -> Mounting:
     if raw is None:
         return Mounting()
