@@ -135,7 +135,7 @@ def _cases() -> list[tuple[str, str, str, str]]:
 
 
 #: cases whose fix belongs in a module of the lead's (cli/ortho.py): reported to the lead
-LEAD = {"ortho---height 1e9": "cli/ortho.py --height takes any float: type=options.HEIGHT"}
+LEAD: dict[str, str] = {}  # cases known to fail, with the reason (none left)
 
 
 CASES = _cases()

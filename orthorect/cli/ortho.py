@@ -7,6 +7,7 @@ import sys
 import click
 
 from .options import (
+    HEIGHT,
     ProgressLine,
     check_paths,
     limit_option,
@@ -39,7 +40,7 @@ def _size(image: str) -> tuple[int, int]:
                    "or from IMAGE itself when no file is named.")
 @click.option("--dem", default=None, type=click.Path(exists=True, dir_okay=False),
               help="DEM (ellipsoidal heights unless --geoid, or its CRS says otherwise).")
-@click.option("--height", "height", type=float, default=None,
+@click.option("--height", "height", type=HEIGHT, default=None,
               help="Instead of a DEM: one height for the whole scene (m, ellipsoidal unless "
                    "--geoid).")
 @click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
