@@ -21,6 +21,7 @@ import re
 import signal
 import sys
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -333,3 +334,43 @@ def test_a_pleiades_size_beyond_any_image_is_refused_before_allocating(tmp_path)
                     encoding="utf-8")
     msg = _error(SceneError, read_dimap_physical, path)  # was a MemoryError
     assert "Raster_Dimensions/NCOLS" in msg and "10000000000" in msg
+
+
+def test_a_long_run_of_one_character_is_read_in_linear_time(sim, tmp_path):
+    """Regular expressions that backtracked (ZY-3 ``key = value``, cubic in a run of blanks;
+    ``.RPB`` keys, quadratic in a long word; the RPC format sniffing, quadratic in empty
+    lines) and a growing string (OSSIM triple-quoted values): minutes on a few thousand."""
+    from test_rpc_read import synthetic_rpc
+
+    from orthorect.readers.spot5 import read_spot5_geom
+    from orthorect.readers.zy3_files import read_mounting
+    from orthorect.rpc.read import read_rpc
+    from orthorect.rpc.write import write_rpb, write_rpc_txt
+
+    nad = tmp_path / "NAD.txt"
+    nad.write_text("pitch = 0\nyaw = 0\nroll = " + " " * 20000 + "0" + " " * 20000 + "x\n")
+    rpb = write_rpb(synthetic_rpc(1), tmp_path / "a.RPB")
+    rpb.write_text(rpb.read_text() + "a" * 200_000)
+    txt = write_rpc_txt(synthetic_rpc(1), tmp_path / "a_RPC.TXT")
+    txt.write_text("\n" * 200_000 + txt.read_text())
+    geom = tmp_path / "a.geom"
+    geom.write_text('type: ossimSpot5Model\nsupport_data.pixel_lookat_angle_x: """'
+                    + " 0.1\n" * 200_000 + '"""\n')
+    for reader, path in ((read_mounting, nad), (read_rpc, rpb), (read_rpc, txt),
+                         (read_spot5_geom, geom)):
+        t0 = time.perf_counter()
+        with pytest.raises(OrthorectError) if path in (nad, geom) else nullcontext():
+            reader(path)
+        assert time.perf_counter() - t0 < 2.0, path
+
+
+def test_a_manifest_of_many_jobs_is_validated_in_linear_time(sim, tmp_path):
+    """Every output was compared with every input (a stat each): 10 000 jobs took hours."""
+    from orthorect.batch import read_manifest
+
+    rows = "".join(f"{sim / 'image.tif'},{sim / 'truth.json'},{sim / 'dem.tif'},o{i}.tif\n"
+                   for i in range(3000))
+    (tmp_path / "jobs.csv").write_text("image,model,dem,out\n" + rows)
+    t0 = time.perf_counter()
+    assert len(read_manifest(tmp_path / "jobs.csv", tmp_path / "out")) == 3000
+    assert time.perf_counter() - t0 < 10

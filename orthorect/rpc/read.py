@@ -47,7 +47,16 @@ import rasterio.rpc
 
 from ..io.xml import find, local
 from .model import Rpc, RpcError
-from .parse import RPC_JSON, PathType, build, number, numbers, read_text, rpc_file
+from .parse import (
+    RPC_BOUNDS,
+    RPC_JSON,
+    PathType,
+    build,
+    number,
+    numbers,
+    read_text,
+    rpc_file,
+)
 from .read_text import read_ossim_geom, read_rpb, read_rpc_txt
 from .read_xml import (
     digitalglobe_from_root,
@@ -138,6 +147,11 @@ def read_gdal(path: PathType) -> Rpc:
 
 # -- orthorect-rpc/1 JSON -------------------------------------------------------------------
 
+#: the largest affine term of a bias compensation (``a1``, ``a2``, ``b1``, ``b2``: fitted ones
+#: are ~1e-5; 1 would double the image coordinates)
+MAX_BIAS_AFFINE = 1.0
+
+
 def read_rpc_json(path: PathType) -> Rpc:
     """Our own ``orthorect-rpc/1`` JSON (:func:`~orthorect.rpc.write.write_rpc_json`), with
     its bias compensation; values unchanged."""
@@ -178,6 +192,11 @@ def read_rpc_json(path: PathType) -> Rpc:
     if bias.shape != (2, 3) or not np.all(np.isfinite(bias)):
         raise RpcError(f"{p}: bias must be 2 rows of 3 finite numbers, got "
                        f"{str(d.get('bias'))[:60]}")
+    if not (np.all(np.abs(bias[:, 0]) <= RPC_BOUNDS["LINE_SCALE"])
+            and np.all(np.abs(bias[:, 1:]) <= MAX_BIAS_AFFINE)):
+        raise RpcError(f"{p}: bias {bias.tolist()} is no bias compensation (shifts of at most "
+                       f"{RPC_BOUNDS['LINE_SCALE']:g} px, affine terms of at most "
+                       f"{MAX_BIAS_AFFINE:g})")
     rpc.bias = bias
     return rpc
 
