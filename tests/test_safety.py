@@ -163,7 +163,9 @@ def test_a_signal_stops_the_run_cleanly(simulated, tmp_path, sig, code):
     p.send_signal(sig)
     _, err = p.communicate(timeout=60)
     assert p.returncode == code, err
-    assert "Traceback" not in err and "interrupted" in err
+    # (at interpreter exit pyopencl's finalisers may print "Exception ignored in ... __del__"
+    # noise after the run has ended cleanly; what the run itself printed has no traceback)
+    assert "Traceback" not in err.split("Exception ignored")[0] and "interrupted" in err
     assert list(tmp_path.iterdir()) == []
 
 
