@@ -5,12 +5,21 @@ from __future__ import annotations
 
 import math
 
-from ..ortho.options import DEM_RESAMPLING, MODES, RESAMPLING, parse_creation_options
+from ..ortho.options import (
+    DEM_RESAMPLING,
+    MODES,
+    RESAMPLING,
+    OrthoOptions,
+    parse_creation_options,
+)
 
+_D = OrthoOptions()
+#: the ortho defaults by their command-line names (from OrthoOptions: one source of truth)
 ORTHO_DEFAULTS: dict = {
-    "crs": "utm", "res": None, "bounds": None, "resampling": "bilinear", "mode": "grid",
-    "tolerance": 0.01, "nodata": None, "co": {}, "cog": False, "tile": 512,
-    "dem-resampling": "bilinear", "device": None,
+    "crs": _D.crs, "res": _D.res, "bounds": _D.bounds, "resampling": _D.resampling,
+    "mode": _D.mode, "tolerance": _D.tolerance, "nodata": _D.nodata,
+    "co": dict(_D.creation_options), "cog": _D.cog, "tile": _D.tile,
+    "dem-resampling": "bicubic" if _D.dem_bicubic else "bilinear", "device": _D.device,
 }
 
 

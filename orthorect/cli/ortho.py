@@ -98,15 +98,7 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, crs, res, bo
     if height is not None:
         from ..ortho.plan import flat_dem
 
-        h = height
-        if geoid is not None:  # orthometric: the geoid at the scene centre (N varies slowly)
-            from ..dem import Grid
-
-            c = geomodel.for_image(*_size(image))
-            lc, sc = (c.lines - 1) / 2, (c.samples - 1) / 2
-            lon, lat, _ = c.to_ground([lc], [sc], [height])
-            h = height + float(Grid.open(geoid).sample(lon, lat)[0])
-        surface = flat_dem(geomodel.for_image(*_size(image)), h)
+        surface = flat_dem(geomodel.for_image(*_size(image)), height, geoid)
         geoid = None
     rep = orthorectify(image, geomodel, surface, out, opts, geoid=geoid, progress=progress)
     if bar.done:

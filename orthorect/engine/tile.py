@@ -43,10 +43,17 @@ class TileKernels:
         return const_buffer(self.eng, a, dtype)
 
     def ground_args(self, cg) -> list:
-        return [self._buf(cg.lon), self._buf(cg.lat), self._buf(cg.drow), self._buf(cg.dcol),
+        """The ground arguments of a tile's coarse grids, uploaded once per tile (a tile's
+        error measure and grid refinement launch several kernels on the same grids)."""
+        held = self.__dict__.get("_ground")
+        if held is not None and held[0] is cg:
+            return held[1]
+        args = [self._buf(cg.lon), self._buf(cg.lat), self._buf(cg.drow), self._buf(cg.dcol),
                 self._buf(cg.geoid), np.int32(cg.cols), np.int32(cg.rows),
                 np.float64(cg.step), self.dem_buf, np.int32(self.dem_shape[0]),
                 np.int32(self.dem_shape[1]), np.int32(1 if self.bicubic else 0)]
+        self._ground = (cg, args)
+        return args
 
     def _grid_args(self, nodes: np.ndarray, gstep: float, h0: float, dh: float) -> list:
         k, gy, gx, _ = nodes.shape

@@ -16,9 +16,17 @@ from ..geomodel import GeoModel, border_points
 from .options import OptionError, OrthoOptions
 
 
-def flat_dem(model: GeoModel, height: float, margin: float = 0.1) -> Dem:
+def flat_dem(model: GeoModel, height: float, geoid: str | None = None, margin: float = 0.1
+             ) -> Dem:
     """A constant-height surface under the whole image (its footprint at that height, widened
-    by ``margin`` of its size on each side)."""
+    by ``margin`` of its size on each side). With a ``geoid`` grid the height is orthometric:
+    the undulation at the image centre is added (it varies by centimetres across a scene)."""
+    if geoid is not None:
+        from ..dem import Grid
+
+        c = np.array([(model.lines - 1) / 2]), np.array([(model.samples - 1) / 2])
+        lon, lat, _ = model.to_ground(*c, np.array([float(height)]))
+        height = float(height) + float(Grid.open(geoid).sample(lon, lat)[0])
     ll, ss = border_points(model.lines, model.samples)
     lon, lat, _ = model.to_ground(ll, ss, np.full(ll.size, float(height)))
     if not np.all(np.isfinite(lon) & np.isfinite(lat)):
