@@ -92,11 +92,11 @@ def _check_coords(out, doc, dem_path, n, tol, seed=0):
     return errs
 
 
-@pytest.mark.parametrize("mode,tol", [("grid", 0.02), ("exact", 0.002)])
-def test_coordinate_image_against_independent_inverse(foreign, mode, tol):
+def _window_ortho(foreign, name: str, **opts) -> tuple:
+    """A 400 x 300 px window in the middle of the foreign scene (``--bounds``), 3 m, UTM,
+    128 px tiles: (output path, report)."""
     d, doc, model = foreign
-    out = d / f"coords-{mode}.tif"
-    # a 400 x 300 px window in the middle of the scene (--bounds)
+    out = d / f"coords-{name}.tif"
     c = ground_at_height(model, np.array([model.lines / 2]), np.array([model.samples / 2]),
                          np.array([700.0]))
     lon, lat, _ = oracle_geodetic(c)
@@ -106,13 +106,58 @@ def test_coordinate_image_against_independent_inverse(foreign, mode, tol):
     res = 3.0
     bounds = (x[0] - 200 * res, y[0] - 150 * res, x[0] + 200 * res, y[0] + 150 * res)
     rep = orthorectify(d / "coords.tif", open_model(d / "scene.json"), d / "dem.tif", out,
-                       OrthoOptions(mode=mode, res=res, bounds=bounds, tile=128, crs=crs))
+                       OrthoOptions(res=res, bounds=bounds, tile=128, crs=crs, **opts))
     # bounds snap outward to multiples of the resolution
     assert rep["width"] in (400, 401) and rep["height"] in (300, 301)
+    return out, rep
+
+
+@pytest.fixture(scope="module")
+def windows(foreign):
+    """The window's coordinate image in exact mode, grid mode (default 0.01 px) and grid mode
+    at ``--tolerance 0.001``."""
+    return {"exact": _window_ortho(foreign, "exact", mode="exact"),
+            "grid": _window_ortho(foreign, "grid", mode="grid"),
+            "grid-0.001": _window_ortho(foreign, "grid-0.001", mode="grid", tolerance=0.001)}
+
+
+def _read2(path) -> np.ndarray:
+    with rasterio.open(path) as ds:
+        return ds.read().astype(np.float64)
+
+
+# the contract: grid mode within --tolerance (0.01 px); exact mode observed 1.4e-4 px (the
+# float32 coordinate image, the DEM's float32 heights)
+@pytest.mark.parametrize("mode,tol", [("grid", 0.01), ("exact", 5e-4)])
+def test_coordinate_image_against_independent_inverse(foreign, windows, mode, tol):
+    d, doc, _ = foreign
+    out, rep = windows[mode]
     errs = _check_coords(out, doc, d / "dem.tif", 120, tol)
     print(mode, "max", errs.max(), "rms", np.sqrt(np.mean(errs**2)), rep["grid_error_max_px"])
-    if mode == "grid":
-        assert rep["grid_error_max_px"] <= 0.01
+    if mode == "exact":
+        assert rep["grid_error_max_px"] is None and rep["tolerance_px"] is None
+
+
+@pytest.mark.parametrize("name,tol", [("grid", 0.01), ("grid-0.001", 0.001)])
+def test_reported_grid_error_is_the_measured_one(windows, name, tol):
+    """The report's ``grid_error_max_px`` (sampled per tile) against a dense measurement: the
+    grid image minus the exact image at every pixel (the exact image is itself held to the
+    oracle at 5e-4 px above). Within 20 % and within the tolerance; at 0.001 px the grid has to
+    be refined (the default grid's error is ~7x that)."""
+    exact = _read2(windows["exact"][0])
+    out, rep = windows[name]
+    grid = _read2(out)
+    ok = np.all(np.isfinite(exact), axis=0) & np.all(np.isfinite(grid), axis=0)
+    assert ok.mean() > 0.9
+    dense = float(np.max(np.hypot(*(grid - exact)[:, ok])))
+    reported = rep["grid_error_max_px"]
+    print(name, "reported", reported, "dense", dense, "rms", rep["grid_error_rms_px"])
+    assert rep["tolerance_px"] == tol
+    assert reported <= tol
+    assert 0.8 * dense <= reported <= 1.2 * dense, (reported, dense)
+    if name == "grid-0.001":
+        assert windows["grid"][1]["grid_error_max_px"] > 3 * tol  # refinement was needed
+        assert dense <= 1.2 * tol
 
 
 def test_kernels_against_numpy_twins(simulated):
