@@ -122,3 +122,63 @@ def test_los_fit_is_centred_on_the_image_not_the_square(simulated):
     corners = _points(SensorModel(truth), 2, 2, seed=8)  # the four corners, all held out
     err = _shift_px(_at(fitted, corners), np.stack([corners.line, corners.sample], 1))
     assert err < 1e-3, err
+
+
+@pytest.mark.parametrize("method", ["qde", "qde-ls", "qde-ridge", "qde-ym"])
+def test_qde_fit_of_a_fitted_scene_composes(simulated, method):
+    """Seed 001 on a 2000 x 12000 SPOT-5-like strip, 13 control points: the fitted scene
+    (``to_scene``) fitted again with the same points, from its own orientation
+    (``use_nominal``) or from the points alone, leaves the check points where the first fit
+    put them. Least squares (LS, YM) are at their minimum already (< 1e-3 px); the regularised
+    fits shrink towards their start, which moved, so they move a little (QDE measured 3e-5 px,
+    generalised ridge 0.015 px): the contract, 0.02 px."""
+    from test_qde import SAMPLES, spread_control
+
+    from orthorect.gcps import read_gcps
+    from orthorect.refine import qde as Q
+    from orthorect.scene import load
+
+    out = simulated("spot5-hrs-fore", 2, lines=2000, samples=SAMPLES, n_gcps=40, render=False)
+    scene = load(out / "scene.json")
+    g = spread_control(read_gcps(out / "gcps.csv"), 13, scene.lines, SAMPLES)
+    limit = 0.02 if method == "qde-ridge" else 1e-3
+    for nominal in (False, True):
+        r1 = Q.fit_qde(scene, g, method, use_nominal=nominal)
+        once = Q.to_scene(r1, scene)
+        r2 = Q.fit_qde(once, g, method, use_nominal=nominal)
+        assert r1.converged and r2.converged, (r1.message, r2.message)
+        twice = Q.to_scene(r2, once)
+        moved = _shift_px(_at(twice, g.check), _at(once, g.check))
+        assert moved <= limit, (method, nominal, moved)
+
+
+@pytest.mark.parametrize("method", ["shift", "affine"])
+def test_rpc_bias_of_a_compensated_rpc_composes(method):
+    """Grodecki & Dial bias compensation of an already compensated RPC with the same points
+    leaves the check points where they were (< 1e-6 px), and the first fit reaches the truth
+    (exact points, a planted shift or affine error: < 1e-6 px)."""
+    from orthorect.rpc.bias import fit_bias
+    from orthorect.rpc.model import Rpc
+
+    rng = np.random.default_rng(12)
+    num_l = np.r_[0.01, 0.02, -1.0, 0.003, np.zeros(16)]
+    num_s = np.r_[-0.02, 1.0, 0.01, -0.002, np.zeros(16)]
+    den = np.r_[1.0, 1e-3, -2e-3, np.zeros(17)]
+    product = Rpc(num_l, den, num_s, den, 6000.0, 5000.0, 44.0, 5.0, 500.0, 6000.0, 5000.0,
+                  0.05, 0.07, 500.0)
+    lon, lat = rng.uniform(4.94, 5.06, 30), rng.uniform(43.96, 44.04, 30)
+    h = rng.uniform(100, 900, 30)
+    pl, ps = product.project(lon, lat, h)
+    # the measured points: the product's projection off by a planted bias of the method's form
+    line, samp = pl + 3.5, ps - 2.75
+    if method == "affine":
+        line, samp = line + 1e-4 * pl - 2e-4 * ps, samp + 3e-4 * pl + 1e-4 * ps
+    role = np.where(np.arange(30) < 10, "control", "check")
+    g = GcpSet(np.array([f"R{i}" for i in range(30)]), line, samp, lon, lat, h, role)
+    once = fit_bias(product, g, method)
+    twice = fit_bias(once, g, method)
+    c = g.check
+    a = np.stack(once.project(c.lon, c.lat, c.height), 1)
+    b = np.stack(twice.project(c.lon, c.lat, c.height), 1)
+    assert _shift_px(a, np.stack([c.line, c.sample], 1)) < 1e-6
+    assert _shift_px(a, b) < 1e-6

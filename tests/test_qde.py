@@ -220,10 +220,14 @@ def test_floor_of_position_linear_in_time():
 
 def test_noisy_control_points(noisy):
     """σ 0.3 px / 0.5 m, 2000 lines: converges with 6 and 13 points, check RMSE vs truth
-    <= 0.6 px (6) and <= 0.4 px (13), not worse with more points; baselines reported."""
+    <= 0.6 px (6) and <= 0.4 px (13), not worse with more points. The baselines as seed 001's
+    table 1 has them: with 6 points LS and GR do not converge (不收敛) where QDE does; with
+    13 or more LS, GR and YM converge and reach the noise (truth RMSE <= 0.3 px, <= 0.2 px with
+    20 or more; measured 0.24 / 0.16 / 0.10 px), QDE in fewer iterations (measured 3-4
+    against 9-11)."""
     scene, truth, g = noisy
     tm = SensorModel(truth)
-    table, qde_rmse = [], {}
+    table, qde_rmse, fits = [], {}, {}
     for k in COUNTS:
         gk = spread_control(g, k, scene.lines, SAMPLES)
         row = [f"{k:2d}"]
@@ -234,7 +238,7 @@ def test_noisy_control_points(noisy):
                 assert method == "qde-ym" and k < 7, exc
                 row.append(f"{method}: —")
                 continue
-            assert isinstance(res.converged, bool)
+            fits[method, k] = (res.converged, res.iterations)
             if not res.converged:
                 assert res.message.startswith(Q.NOT_CONVERGED)
                 with pytest.raises(Q.QdeError, match="不收敛"):
@@ -246,6 +250,7 @@ def test_noisy_control_points(noisy):
             tru = Q.rmse(truth_error(res, tm, gk.check))[2]
             if method == "qde":
                 qde_rmse[k] = tru
+            fits[method, k] = (True, res.iterations, tru)
             row.append(f"{method}: {res.iterations:2d} it ctl {res.rmse()[2]:.3f} "
                        f"chk {obs:.3f} true {tru:.3f}")
         table.append(" | ".join(row))
@@ -258,6 +263,15 @@ def test_noisy_control_points(noisy):
     assert qde_rmse[13] <= qde_rmse[6] + margin
     assert qde_rmse[20] <= qde_rmse[13] + margin
     assert qde_rmse[27] <= qde_rmse[13] + margin
+    # the baselines (seed 001 table 1): not converged with 6 points, converged with 13+
+    assert not fits["qde-ls", 6][0] and not fits["qde-ridge", 6][0]
+    assert ("qde-ym", 6) not in fits  # 13 unknowns need 7 points (GcpError above)
+    for k in (13, 20, 27):
+        for method in ("qde-ls", "qde-ridge", "qde-ym"):
+            ok, it, tru = fits[method, k]
+            assert ok and it <= 30, (method, k, it)
+            assert tru <= (0.3 if k == 13 else 0.2), (method, k, tru)
+            assert fits["qde", k][1] < it, (method, k)  # QDE converges faster
 
 
 def test_generalised_ridge_needs_redundancy(noisy):
