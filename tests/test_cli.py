@@ -9,6 +9,7 @@ import json
 import numpy as np
 import oracle
 from click.testing import CliRunner
+from conftest import data_required, shared_data
 from foreign_scenes import make_scene
 
 from orthorect.cli import main
@@ -137,9 +138,11 @@ def test_ortho_bad_co_is_a_usage_error(tmp_path, simulated):
     assert res.exit_code == 2 and "KEY=VALUE" in res.output
 
 
-def test_import_detects_each_product(tmp_path):
-    from conftest import shared_data
+PHR = "pleiades/PHRDIMAP_P1BP--2018122638935449CP.XML"
 
+
+@data_required("zy3", PHR, "spot5/spot5-1.geom", "dem/egm96_15.gtx")
+def test_import_detects_each_product(tmp_path):
     d = shared_data()
     for path, kind in ((d / "zy3", "zy3"),
                        (d / "pleiades" / "PHRDIMAP_P1BP--2018122638935449CP.XML", "pleiades"),
@@ -151,10 +154,9 @@ def test_import_detects_each_product(tmp_path):
     assert res.exit_code == 2 and "unrecognised product" in res.output
 
 
+@data_required(PHR, "dem/egm96_15.gtx")
 def test_locate_with_orthometric_heights(tmp_path):
     """--geoid: heights in and out are orthometric, h = H + N(lon, lat), N bilinear."""
-    from conftest import shared_data
-
     from orthorect.dem import Grid
 
     d = shared_data()
@@ -181,12 +183,11 @@ def test_locate_with_orthometric_heights(tmp_path):
     assert abs(float(b[0]["line"]) - 1000.5) < 1e-4 and abs(float(b[1]["sample"]) - 35000) < 1e-4
 
 
+@data_required("dem/egm96_15.gtx")
 def test_geoid_heights_match_shareloc_reference():
     """EGM96 heights from ``egm96_15.gtx``, bilinear, against shareloc's test values (its
     ``test_geoid``; ``../shared/data/README.md``): to 1e-6 m (measured <= 1e-7 m), at the
     equator, at Ventoux and at a western longitude."""
-    from conftest import shared_data
-
     from orthorect.dem import Grid
 
     g = Grid.open(shared_data() / "dem" / "egm96_15.gtx")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 
 import pytest
-from conftest import shared_data
+from conftest import data_required, shared_data
 
 from orthorect.readers import read_dimap_physical, read_spot5_dimap, read_spot5_geom, read_zy3
 from orthorect.readers._conventions import forget
@@ -19,7 +19,8 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("name", CASES)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=data_required(str(p.relative_to(DATA))))
+                                  for n, (_, p) in CASES.items()])
 def test_conventions_logged_once_per_process(name, caplog):
     reader, path = CASES[name]
     forget()

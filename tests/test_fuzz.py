@@ -32,7 +32,7 @@ from orthorect.scene.limits import MAX_ARRAY_VALUES, MAX_TIME_SPAN_S
 
 sys.path.append(str(Path(__file__).resolve().parents[1] / "bench"))
 import fuzz  # noqa: E402  (bench/fuzz.py: the mutators, the targets, the worker)
-from conftest import shared_data  # noqa: E402
+from conftest import data_required, no_data, shared_data  # noqa: E402
 
 #: inputs per reader: a few hundred each, ~25 s in all on 2 cores (the vendor products are
 #: large files: fewer)
@@ -55,7 +55,7 @@ def fuzzer(tmp_path_factory):
 def test_a_reader_survives_its_campaign(fuzzer, reader):
     runner, names = fuzzer
     if reader not in names:
-        pytest.skip(f"shared sample data for {reader} not available")
+        no_data(f"the sample products {reader} is fuzzed from")
     t0 = time.perf_counter()
     results = fuzz.campaign(runner, reader, range(N[reader]), TIMEOUT)
     bad = fuzz.failures(results)
@@ -322,12 +322,11 @@ def test_a_manifest_that_is_not_utf8_or_not_csv_is_an_error(tmp_path):
     assert "not a CSV file" in _error(ManifestError, read_manifest, path, tmp_path)
 
 
+@data_required("pleiades/PHRDIMAP_P1BP--2018122638935449CP.XML")
 def test_a_pleiades_size_beyond_any_image_is_refused_before_allocating(tmp_path):
     from orthorect.readers.pleiades import read_dimap_physical
 
     src = shared_data() / "pleiades" / "PHRDIMAP_P1BP--2018122638935449CP.XML"
-    if not src.exists():
-        pytest.skip("shared Pléiades data not available")
     text = src.read_text(encoding="utf-8")
     path = tmp_path / "PHRDIMAP_big.XML"
     path.write_text(text.replace("<NCOLS>40000</NCOLS>", "<NCOLS>10000000000</NCOLS>", 1),

@@ -10,6 +10,7 @@ import oracle
 import pyproj
 import pytest
 import rasterio
+from conftest import data_required
 from foreign_scenes import make_scene
 from independent import lonlat_raster_sampler
 from scipy.interpolate import RegularGridInterpolator
@@ -228,6 +229,7 @@ def test_simulated_ortho_matches_texture(simulated, tmp_path, sensor):
     assert d.lines == 384
 
 
+@data_required("dem/egm96_15.gtx")
 def test_geoid_converts_orthometric_dem(simulated, tmp_path):
     out = simulated("zy3-nadir", seed=4, lines=128, samples=128)
     from conftest import shared_data

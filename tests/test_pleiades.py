@@ -16,10 +16,9 @@ Test data are read in place, never copied into the repository.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import data_required, shared_data
 
 from orthorect.earth import ecef_to_geodetic as lonlat_from_ecef
 from orthorect.earth import geodetic_to_ecef
@@ -29,13 +28,13 @@ from orthorect.model.sensor import SensorModel
 from orthorect.readers.pleiades import read_dimap_physical
 from orthorect.rpc.read import read_rpc
 
-_here = Path(__file__).resolve().parents[2] / "shared" / "data"
-DATA = (_here if _here.exists() else Path("/work/shared/data")) / "pleiades"
+DATA = shared_data() / "pleiades"
 DIMAP = DATA / "PHRDIMAP_P1BP--2018122638935449CP.XML"
 GRID = DATA / "grids" / "P1BP--2018122638935449CP" / "GRID_P1BP--2018122638935449CP.tif"
 
-needs_data = pytest.mark.skipif(not (DIMAP.exists() and GRID.exists()),
-                                reason="shared Pléiades data not available")
+needs_data = data_required("pleiades/PHRDIMAP_P1BP--2018122638935449CP.XML",
+                           "pleiades/grids/P1BP--2018122638935449CP/"
+                           "GRID_P1BP--2018122638935449CP.tif")
 
 
 @pytest.fixture(scope="module")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import rasterio
+from conftest import data_required
 
 from orthorect.dem import Dem
 from orthorect.engine.device import get_engine
@@ -147,6 +148,7 @@ def test_bias_compensation_shift_and_affine():
         fit_bias(biased, g, "affine").as_dict()
 
 
+@data_required("pleiades/PHRDIMAP_P1BP--2018122638935449CP.XML")
 def test_fit_on_the_real_pleiades_model():
     """Issue target: <= 1e-3 px on the Pléiades scene (published fits reach 2e-4 px)."""
     from conftest import shared_data

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rasterio
+from conftest import data_required, shared_data
 from pyproj import Geod, Transformer
 
 from orthorect.rpc.model import Rpc, RpcError
@@ -41,10 +42,8 @@ from orthorect.rpc.read import (
 )
 from orthorect.rpc.write import rpc_to_rasterio, write_rpb, write_rpc_txt
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data")
-needs_data = pytest.mark.skipif(not DATA.is_dir(), reason=f"test data folder {DATA} missing")
+DATA = shared_data()
+needs_data = data_required()
 
 GEOD = Geod(ellps="WGS84")
 

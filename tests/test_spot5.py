@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import data_required, shared_data
 
 from orthorect.earth import geodetic_to_ecef
 from orthorect.errors import SceneError
@@ -22,13 +23,11 @@ from orthorect.model.locate import ground_at_height
 from orthorect.model.sensor import SensorModel
 from orthorect.readers.spot5 import read_spot5_geom
 
-_here = Path(__file__).resolve().parents[2] / "shared" / "data"
-DATA = (_here if _here.exists() else Path("/work/shared/data")) / "spot5"
+DATA = shared_data() / "spot5"
 GEOM = DATA / "spot5-1.geom"
 GCP = DATA / "spot5-1.gcp"
 
-needs_data = pytest.mark.skipif(not (GEOM.exists() and GCP.exists()),
-                                reason="shared SPOT-5 data not available")
+needs_data = data_required("spot5/spot5-1.geom", "spot5/spot5-1.gcp")
 
 
 @needs_data

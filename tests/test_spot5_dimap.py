@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import data_required, shared_data
 
 from orthorect.cli import main
 from orthorect.earth import ecef_to_geodetic, geodetic_to_ecef
@@ -40,14 +41,13 @@ from orthorect.readers.detect import detect_product
 from orthorect.readers.spot5_dimap import READER, read_spot5_dimap
 from orthorect.scene import load
 
-_here = Path(__file__).resolve().parents[2] / "shared" / "data"
-DATA = _here if _here.exists() else Path("/work/shared/data")
+DATA = shared_data()
 DIM = DATA / "spot5" / "hrs_antarctica_METADATA.DIM.xml"
 POUPEES = DATA / "spot5" / "poupees_METADATA.DIM"
 PHR = DATA / "pleiades" / "PHRDIMAP_P1BP--2018122638935449CP.XML"
 
-needs_data = pytest.mark.skipif(not (DIM.exists() and POUPEES.exists()),
-                                reason="shared SPOT-5 DIMAP data not available")
+needs_data = data_required("spot5/hrs_antarctica_METADATA.DIM.xml",
+                           "spot5/poupees_METADATA.DIM")
 
 # Dataset_Frame vertices at column 1 (1-based row, col, lon, lat; height 0 m)
 CORNERS = [(1, 1, -75.519946, -76.636309), (96168, 1, -91.818476, -79.298919)]
@@ -359,7 +359,7 @@ def test_malformed_input(tmp_path, text, case):
     assert str(bad) in str(info.value)
 
 
-@pytest.mark.skipif(not PHR.exists(), reason="shared Pléiades data not available")
+@data_required("pleiades/PHRDIMAP_P1BP--2018122638935449CP.XML")
 def test_not_a_spot_dimap():
     with pytest.raises(SceneError, match=r"PHR_Dimap_Document: not a SPOT DIMAP document"):
         read_spot5_dimap(PHR)

@@ -9,6 +9,7 @@ import shutil
 
 import numpy as np
 import rasterio
+from conftest import data_required, shared_data
 
 from orthorect.model.sensor import SensorModel
 from orthorect.ortho import OrthoOptions, orthorectify
@@ -46,14 +47,14 @@ def test_rpc_ortho_agrees_with_gdalwarp(tmp_path):
     assert np.median(d) < 1e-3
 
 
+@data_required("ventoux/RPC_PHR1B_P_201308051042194_SEN_690908101-001.XML",
+               "ventoux/left_image.tif", "dem/N44E005.hgt", "dem/egm96_15.gtx")
 def test_ventoux_real_crop_agrees_with_gdalwarp(tmp_path):
     """The real Pléiades crop with its DIMAP RPC, SRTM + EGM96, vs gdalwarp on the same
     ellipsoidal DEM: GDAL applies no geoid to a DEM without a vertical CRS, so GDAL is given
     SRTM + EGM96 summed on the SRTM grid, and we are given SRTM and the geoid grid separately
     (bilinear geoid at the point): the two differ by the geoid's curvature within a 3" cell,
     sub-millimetre."""
-    from conftest import shared_data
-
     from orthorect.dem import Dem, Grid
     from orthorect.rpc.read import read_rpc
 

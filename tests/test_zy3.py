@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import data_required, shared_data
 
 from orthorect.earth import ecef_to_geodetic
 from orthorect.errors import SceneError
@@ -26,13 +27,12 @@ from orthorect.readers.zy3 import timecode_to_utc
 from orthorect.rpc.read import read_rpc
 from orthorect.scene import EarthOrientation, LookAngles, from_dict, to_dict
 
-_here = Path(__file__).resolve().parents[2] / "shared" / "data"
-DATA = _here if _here.exists() else Path("/work/shared/data")
+DATA = shared_data()
 ZY3 = DATA / "zy3"
 AUX = ("DX_ZY3_NAD_att.txt", "DX_ZY3_NAD_gps.txt", "DX_ZY3_NAD_imagingTime.txt", "NAD.cbr",
        "NAD.txt")
 
-pytestmark = pytest.mark.skipif(not (ZY3 / "zy3_rpc.txt").exists(), reason="no ZY-3 test data")
+pytestmark = data_required("zy3/zy3_rpc.txt", *(f"zy3/{a}" for a in AUX))
 
 
 @pytest.fixture(scope="module")
@@ -157,11 +157,8 @@ def test_import_command(tmp_path):
     from orthorect.cli import main
     from orthorect.scene import load
 
-    data = Path(__file__).resolve().parents[2] / "shared" / "data"
-    if not data.exists():
-        data = Path("/work/shared/data")
     out = tmp_path / "zy3.json"
-    res = CliRunner().invoke(main, ["import", str(data / "zy3"), "-o", str(out)])
+    res = CliRunner().invoke(main, ["import", str(ZY3), "-o", str(out)])
     assert res.exit_code == 0, res.output
     sc = load(out)
     assert (sc.lines, sc.samples) == (5378, 8192)

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import data_required, shared_data
 
 from orthorect.cli import main
 from orthorect.errors import SceneError
@@ -47,9 +48,8 @@ from orthorect.scene import (
 )
 from orthorect.simulate.zy3_aux import epoch_timecode, nad_angles, write_zy3_aux
 
-_here = Path(__file__).resolve().parents[2] / "shared" / "data"
-ZY3 = (_here if _here.exists() else Path("/work/shared/data")) / "zy3"
-needs_real = pytest.mark.skipif(not (ZY3 / "NAD.cbr").exists(), reason="no ZY-3 test data")
+ZY3 = shared_data() / "zy3"
+needs_real = data_required("zy3/NAD.cbr")
 SENSORS = ["zy3-nadir", "zy3-fore", "zy3-aft"]
 HEIGHTS = (-100.0, 1500.0, 3000.0)
 
