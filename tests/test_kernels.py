@@ -45,7 +45,12 @@ def test_device_choice_errors():
         choose_device("no-such-device")
     with pytest.raises(DeviceError, match="no OpenCL device matches '9:9'"):
         choose_device("9:9")
-    assert choose_device("0:0") is not None
+    # "0:0" is pyopencl's first device of its first platform (and listed first)
+    import pyopencl as cl
+
+    first = cl.get_platforms()[0].get_devices()[0]
+    assert choose_device("0:0") == first
+    assert list_devices()[0].startswith("0:0 ") and first.name.strip() in list_devices()[0]
 
 
 def test_projected_dem_gives_the_same_ortho(simulated, tmp_path):

@@ -217,6 +217,10 @@ def test_simulated_ortho_matches_texture(simulated, tmp_path, sensor):
     res = compare(str(ortho), str(out / "texture.tif"))
     print(sensor, res, rep["grid_error_max_px"])
     assert res["shift_px"] <= 0.05
+    # PSNR against the texture the scene was rendered from: measured 45.9 dB (nadir), 37.6 dB
+    # (aft: 3.5 m pixels over a 2.1 m texture lose more detail); a floor 3 dB below
+    assert res["psnr_db"] >= {"zy3-nadir": 43.0, "zy3-aft": 34.5}[sensor], res
+    assert res["pixels"] > 0.6 * rep["width"] * rep["height"]  # measured 73 %, 72 %
     with rasterio.open(ortho) as ds:
         assert ds.dtypes[0] == "uint16" and ds.nodata == 0
         assert ds.crs.to_epsg() // 100 in (326, 327)  # utm by default

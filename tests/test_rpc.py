@@ -103,7 +103,10 @@ def test_rpc_ortho_matches_rigorous_ortho(smooth, tmp_path, mode):
                      OrthoOptions(mode=mode))
     b = orthorectify(tmp_path / "c.tif", rpc, smooth / "dem.tif", tmp_path / "b.tif",
                      OrthoOptions(mode=mode, bounds=tuple(a["bounds"])))
-    assert b["grid_error_max_px"] is None or b["grid_error_max_px"] <= 0.01
+    if mode == "grid":
+        assert 0 < b["grid_error_max_px"] <= 0.01 and b["tolerance_px"] == 0.01
+    else:
+        assert b["grid_error_max_px"] is None and b["tolerance_px"] is None
     with rasterio.open(tmp_path / "a.tif") as da, rasterio.open(tmp_path / "b.tif") as db:
         x, y = da.read(), db.read()
     m = np.isfinite(x[0]) & np.isfinite(y[0])

@@ -55,11 +55,15 @@ def test_orbit_is_sun_synchronous_inclination(simulated):
     eph = sc.ephemeris
     er = EarthRotation(sc.epoch, (eph.times[0], eph.times[-1]))
     k = len(eph.times) // 2
-    # back to J2000 with c2t06a directly: r_J = C^T r_E; v_J = C^T (v_E + w x r_E)
-    jd = erfa.dtf2d("UTC", *[int(x) for x in sc.epoch[:10].split("-")],
-                    int(sc.epoch[11:13]), int(sc.epoch[14:16]), float(sc.epoch[17:-1]))
-    assert jd is not None
-    c = er.exact(np.array([eph.times[k]]))[0]
+    # back to J2000 with ERFA's c2t06a directly (UT1 ~ UTC, no polar motion: arcseconds,
+    # far below the 0.05 deg asked): r_J = C^T r_E; v_J = C^T (v_E + w x r_E)
+    u1, u2 = erfa.dtf2d("UTC", *[int(x) for x in sc.epoch[:10].split("-")],
+                        int(sc.epoch[11:13]), int(sc.epoch[14:16]), float(sc.epoch[17:-1]))
+    u2 += eph.times[k] / 86400.0
+    t1, t2 = erfa.taitt(*erfa.utctai(u1, u2))
+    c = erfa.c2t06a(t1, t2, u1, u2, 0.0, 0.0)
+    # and orthorect's own rotation agrees with it to those arcseconds (1e-4 rad)
+    assert np.max(np.abs(er.exact(np.array([eph.times[k]]))[0] - c)) < 1e-4
     w = np.array([0, 0, 7.2921150e-5])
     r = c.T @ eph.positions[k]
     v = c.T @ (eph.velocities[k] + np.cross(w, eph.positions[k]))
