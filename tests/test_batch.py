@@ -210,7 +210,7 @@ def test_manifest_errors_name_row_and_key(scenes, tmp_path):
         f"{s}/image.tif,{s}/truth.json,{s}/dem.tif,a.tif,,\n"  # row 1 fine
         f"{s}/image.tif,{s}/truth.json,,b.tif,,\n"  # row 2: no dem
         f"{s}/image.tif,{s}/truth.json,{s}/dem.tif,c.tif,abc,\n"  # row 3: res
-        f"{s}/image.tif,{s}/nope.json,{s}/dem.tif,d.tif,,cubic\n"  # row 4: model, resampling
+        f"{s}/image.tif,{s}/nope.json,{s}/dem.tif,d.tif,,sinc\n"  # row 4: model, resampling
         f"{s}/image.tif,{s}/truth.json,{s}/dem.tif,a.tif,2,\n")  # row 5: duplicate out
     out = tmp_path / "out"
     r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(out)])

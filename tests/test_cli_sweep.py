@@ -40,6 +40,7 @@ BASE = {
     "batch": ["batch", "{manifest}", "--out-dir", "{out}/b"],
     "simulate": ["simulate", "{out}/s", "--lines", "32", "--samples", "32", "--no-render",
                  "--gcps", "8", "--control", "4"],
+    "devices": ["devices"],
 }
 #: per command, the file slots and what a file of the wrong format is there
 SLOTS = {
@@ -70,7 +71,12 @@ NUMBERS = {
               ["--max-output-mpx", "0"], ["--bounds", "1", "1", "0", "0"],
               ["--bounds", "nan", "0", "1", "1"], ["--crs", "EPSG:0"],
               ["--height", "nan", "!--dem"], ["--height", "1e9", "!--dem"],
-              ["--nodata", "1e400"], ["--co", "NOTKEYVALUE"]],
+              ["--nodata", "1e400"], ["--co", "NOTKEYVALUE"], ["--tr", "2", "3"],
+              ["--tr", "0", "0"], ["--te", "1", "1", "0", "0"], ["-ot", "Complex64"],
+              ["-r", "mode"], ["--res", "2", "--tr", "3", "3"],
+              ["--bounds", "0", "0", "1", "1", "--te", "0", "0", "1", "1"],
+              ["--cog", "--tile", "100"], ["--threads", "0"]],
+    "devices": [["--threads", "0"], ["--json", "--threads", "x"]],
     "refine": [["--method", "qde", "--robust"], ["--method", "shift"],
                ["--method", "los-affine", "--rpc"]],
     "rpc-fit": [["--heights", "100", "0"], ["--heights", "nan", "1"],

@@ -54,6 +54,19 @@ class Engine:
         return f"{d.platform.name.strip()} / {d.name.strip()}"
 
 
+def set_threads(n: int | None) -> None:
+    """PoCL's CPU threads (``--threads N``): ``POCL_MAX_PTHREAD_COUNT`` (the PoCL 3 of the
+    ``pyopencl[pocl]`` wheel honours it: compute units 2 -> 1 measured with N = 1) and
+    ``POCL_CPU_MAX_CU_NUM`` (newer PoCL). PoCL reads them once, when the platform first loads:
+    call before any device is used in this process (child processes inherit them)."""
+    if n is None:
+        return
+    if n < 1:
+        raise DeviceError(f"--threads {n}: must be >= 1")
+    os.environ["POCL_MAX_PTHREAD_COUNT"] = str(int(n))
+    os.environ["POCL_CPU_MAX_CU_NUM"] = str(int(n))
+
+
 def kernel_source(name: str) -> str:
     return resources.files("orthorect.kernels").joinpath(name).read_text(encoding="utf-8")
 

@@ -69,7 +69,22 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
                              f"footprint spans x {scene[0]:.1f}..{scene[2]:.1f}, y "
                              f"{scene[1]:.1f}..{scene[3]:.1f} in {crs.to_string()}")
     check_output_size(bounds, res, opts)
+    if opts.cog and opts.tile % 16 and "BLOCKSIZE" not in opts.creation_options:
+        raise OptionError(f"--tile {opts.tile} with --cog: a COG's tiles are a multiple of "
+                          "16 px")
+    if opts.bounds is not None and not opts.tap:
+        return exact_grid(crs, bounds, res)
     return OutputGrid.from_bounds(crs, bounds, res)
+
+
+def exact_grid(crs, bounds, res: float) -> OutputGrid:
+    """The grid whose first pixel's corner is exactly ``(west, north)``, ``round(size / res)``
+    pixels across and down: ``gdalwarp -te W S E N -tr RES RES`` without ``-tap`` (its
+    ``(int)((E - W) / RES + 0.5)``); bounds a multiple of ``res`` apart are met exactly."""
+    w, s, e, n = bounds
+    width = max(1, int((e - w) / res + 0.5))
+    height = max(1, int((n - s) / res + 0.5))
+    return OutputGrid(crs, float(w), float(n), float(res), width, height)
 
 
 def check_output_size(bounds, res: float, opts: OrthoOptions) -> None:
@@ -95,24 +110,35 @@ class OutputPlan:
     height: int
     bounds: list[float]
     meta: dict  # model, dem, device: the file's ORTHORECT tag
+    # the output bands' colour interpretations (rasterio ColorInterp names) and descriptions,
+    # from the image (:mod:`.bands`); None: GDAL's defaults
+    colorinterp: list[str] | None = None
+    descriptions: list[str | None] | None = None
 
     @classmethod
     def build(cls, grid: OutputGrid, opts: OrthoOptions, bands: int, dtype: str,
-              nodata: float, meta: dict) -> OutputPlan:
-        """The GeoTIFF profile (tiled 512, BigTIFF if needed, then ``--co``) and the tiles."""
+              nodata: float | None, meta: dict, colorinterp: list[str] | None = None,
+              descriptions: list[str | None] | None = None) -> OutputPlan:
+        """The GeoTIFF profile (tiled 512, BigTIFF if needed, then ``--co``) and the tiles.
+        ``nodata`` None: no nodata (an alpha band says what is valid); ``colorinterp``
+        starting red, green, blue: a TIFF of photometric RGB; ending alpha: ``ALPHA``."""
         profile = {
             "driver": "GTiff", "width": grid.width, "height": grid.height,
             "count": bands, "dtype": dtype, "crs": grid.crs.to_wkt(),
             "transform": grid.transform, "nodata": nodata, "tiled": True,
             "blockxsize": 512, "blockysize": 512, "BIGTIFF": "IF_SAFER",
         }
+        if colorinterp and colorinterp[:3] == ["red", "green", "blue"]:
+            profile["photometric"] = "RGB"
+        if colorinterp and colorinterp[-1] == "alpha":  # the TIFF's ExtraSamples say alpha
+            profile["alpha"] = "UNASSOCIATED"
         profile.update({k.lower() if k.lower() in ("compress", "tiled") else k: v
                         for k, v in opts.creation_options.items()})
         return cls(profile=profile, tiles=grid.tiles(opts.tile), crs=grid.crs.to_string(),
                    res=grid.res, width=grid.width, height=grid.height,
                    bounds=[grid.west, grid.north - grid.height * grid.res,
                            grid.west + grid.width * grid.res, grid.north],
-                   meta=meta)
+                   meta=meta, colorinterp=colorinterp, descriptions=descriptions)
 
 
 def abs_path(path: str) -> str:

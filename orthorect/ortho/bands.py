@@ -1,0 +1,114 @@
+"""The output's bands from the image's: which bands are resampled as data, the output type
+(``-ot``), the colour interpretation and descriptions carried over, and the alpha band (the
+image's own, or ``--dst-alpha``).
+
+An alpha band is a mask, never resampled as data (GDAL's RFC 15 masks and ``gdalwarp
+-dstalpha`` behave so): a source pixel is valid where the image's alpha is non-zero and its
+value is not the image's nodata; an output pixel is valid where the resampling of the data
+bands found a value (no invalid source pixel under a non-zero weight of its kernel), and its
+alpha is then :func:`alpha_max` of the type, else 0.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..engine.resample import to_dtype
+from .options import OptionError, OrthoOptions
+
+log = logging.getLogger("orthorect.ortho")
+
+
+def alpha_max(dtype: str) -> float:
+    """The alpha of a valid pixel: 255 for Byte and for floats (``gdalwarp -dstalpha``'s
+    default), the type's largest value for the wider integers (65535 for UInt16)."""
+    dt = np.dtype(dtype)
+    if dt.kind in "iu" and dt.itemsize > 1:
+        return float(np.iinfo(dt).max)
+    return 255.0
+
+
+@dataclass
+class BandLayout:
+    """How the image's bands become the output's (0-based band indexes)."""
+
+    data: list[int]  # the image bands resampled as data, in output order
+    src_alpha: int | None  # the image's alpha band, a mask of its pixels
+    dtype: str  # the output type (numpy name)
+    alpha: bool  # the output ends with an alpha band
+    colorinterp: list[str]  # of the output bands (rasterio ColorInterp names)
+    descriptions: list[str | None]
+
+    @property
+    def count(self) -> int:
+        """Bands of the output."""
+        return len(self.data) + (1 if self.alpha else 0)
+
+    def masked_source(self, window: np.ndarray, src_nodata: float | None) -> np.ndarray:
+        """The data bands of a source window (all image bands) as float32 with NaN at every
+        invalid pixel: alpha 0, or the image's nodata (then resampled with NaN as nodata)."""
+        d = window[self.data].astype(np.float32)
+        if src_nodata is not None and not np.isnan(src_nodata):
+            d[d == np.float32(src_nodata)] = np.nan
+        if self.src_alpha is not None:
+            d[:, window[self.src_alpha] == 0] = np.nan
+        return d
+
+    def with_alpha(self, vals: np.ndarray, fill: float) -> np.ndarray:
+        """Resampled data bands ``(bands, n)`` float32, NaN where no value, as the output block
+        ``(count, n)``: the values in the output type (``fill`` where none) and the alpha
+        band, :func:`alpha_max` where any band has a value."""
+        valid = ~np.all(np.isnan(vals), axis=0)
+        data = np.where(np.isnan(vals), np.float32(fill), vals)
+        out = np.empty((self.count, vals.shape[1]), dtype=self.dtype)
+        out[:-1] = to_dtype(data, self.dtype, None)
+        out[-1] = np.where(valid, alpha_max(self.dtype), 0).astype(self.dtype)
+        return out
+
+
+def band_layout(src, opts: OrthoOptions) -> BandLayout:
+    """The :class:`BandLayout` of the open rasterio dataset ``src`` under ``opts``; says once
+    (a warning) when ``-ot`` is an integer type narrower than the image's, whose values are
+    then clipped to its range."""
+    from rasterio.enums import ColorInterp
+
+    interp = [c.name for c in src.colorinterp]
+    alpha_bands = [i for i, c in enumerate(src.colorinterp) if c == ColorInterp.alpha]
+    if len(alpha_bands) > 1:
+        raise OptionError(f"IMAGE {src.name}: {len(alpha_bands)} alpha bands; expected one")
+    src_alpha = alpha_bands[0] if alpha_bands else None
+    data = [i for i in range(src.count) if i != src_alpha]
+    if not data:
+        raise OptionError(f"IMAGE {src.name}: only an alpha band, no data to orthorectify")
+    dtype = opts.dtype or src.dtypes[0]
+    _say_clipping(src.dtypes[0], dtype)
+    alpha = src_alpha is not None or opts.dst_alpha
+    colorinterp = [interp[i] for i in data] + (["alpha"] if alpha else [])
+    desc = list(src.descriptions)
+    descriptions = [desc[i] for i in data] + (
+        [desc[src_alpha] if src_alpha is not None else "alpha"] if alpha else [])
+    return BandLayout(data=data, src_alpha=src_alpha, dtype=dtype, alpha=alpha,
+                      colorinterp=colorinterp, descriptions=descriptions)
+
+
+def _say_clipping(src_dtype: str, dtype: str) -> None:
+    """One warning when values of ``src_dtype`` may not fit the integer type ``dtype``."""
+    s, d = np.dtype(src_dtype), np.dtype(dtype)
+    if d.kind not in "iu" or s == d:
+        return
+    info = np.iinfo(d)
+    if s.kind in "iu":
+        si = np.iinfo(s)
+        if si.min >= info.min and si.max <= info.max:
+            return
+    log.warning("-ot %s: values outside %d..%d are clipped to that range (the image is %s)",
+                _gdal_name(dtype), info.min, info.max, _gdal_name(src_dtype))
+
+
+def _gdal_name(dtype: str) -> str:
+    from .options import DTYPES
+
+    return next((g for g, n in DTYPES.items() if n == np.dtype(dtype).name), str(dtype))

@@ -1,0 +1,295 @@
+"""Issue 15: GDAL's option names, output type, exact bounds, alpha, colours, COG tiles,
+verbosity, threads, ``devices`` and ``--version``, STAC Items. One small simulated scene (256 x
+256 px) is shared by the module; each expected value comes from an independent computation
+(numpy on another output, the scene's own files, GDAL's reading of the output)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import rasterio
+from click.testing import CliRunner
+from rasterio.enums import ColorInterp
+
+from orthorect.cli import main
+
+
+def _run(*args):
+    res = CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+    return res
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    d = tmp_path_factory.mktemp("eco")
+    res = _run("simulate", d / "sim", "--lines", 256, "--samples", 256, "--seed", 1,
+               "--gcps", 0, "--control", 0)
+    assert res.exit_code == 0, res.output
+    return d
+
+
+def _ortho(scene, image, out, *extra):
+    s = scene / "sim"
+    res = _run("ortho", image, "--model", s / "truth.json", "--dem", s / "dem.tif", "-o", out,
+               "--overwrite", *extra)
+    assert res.exit_code == 0, res.output
+    return res
+
+
+def _read(path):
+    """Pixels, profile, and what else the tests look at (read while the file is open)."""
+    from types import SimpleNamespace
+
+    with rasterio.open(path) as ds:
+        info = SimpleNamespace(res=ds.res, tags=ds.tags(), colorinterp=ds.colorinterp,
+                               descriptions=ds.descriptions)
+        return ds.read(), ds.profile, info
+
+
+def test_gdal_names_resolution_and_type(scene):
+    img = scene / "sim" / "image.tif"
+    near = scene / "near.tif"
+    _ortho(scene, img, near, "-r", "near", "--tr", 2.5, 2.5)
+    a, prof, ds = _read(near)
+    assert (ds.res, prof["dtype"]) == ((2.5, 2.5), "uint16")
+    assert json.loads(ds.tags["ORTHORECT"])["resampling"] == "nearest"
+    # GDAL's name and ours give the same pixels
+    _ortho(scene, img, scene / "near2.tif", "--resampling", "nearest", "--res", 2.5)
+    assert np.array_equal(a, _read(scene / "near2.tif")[0])
+    f32 = scene / "cubic_f32.tif"
+    _ortho(scene, img, f32, "-r", "cubic", "-ot", "Float32", "--tr", 2.5, 2.5)
+    f, prof, ds = _read(f32)
+    assert prof["dtype"] == "float32" and np.isnan(prof["nodata"])
+    assert json.loads(ds.tags["ORTHORECT"])["resampling"] == "bicubic"
+    # -ot Byte: the same values rounded and clipped to 0..255, said once
+    res = _ortho(scene, img, scene / "cubic_u8.tif", "-r", "cubic", "-ot", "Byte", "--tr", 2.5,
+                 2.5)
+    assert res.output.count("clipped") == 1 and "0..255" in res.output
+    b, prof, _ = _read(scene / "cubic_u8.tif")
+    valid = ~np.isnan(f)
+    truth = np.clip(np.rint(np.where(valid, f, 0)), 0, 255).astype(np.uint8)
+    assert prof["dtype"] == "uint8" and prof["nodata"] == 0
+    assert np.array_equal(b[valid], truth[valid]) and (b[~valid] == 0).all()
+    assert (truth[valid] == 255).mean() > 0.5  # the clipping was exercised
+
+
+def test_tr_disagreeing_and_te_tap(scene):
+    s, img = scene / "sim", scene / "sim" / "image.tif"
+    res = CliRunner().invoke(main, ["ortho", str(img), "--model", str(s / "truth.json"),
+                                    "--dem", str(s / "dem.tif"), "-o", str(scene / "x.tif"),
+                                    "--tr", "2", "3"])
+    assert res.exit_code == 2 and "square" in res.output and not (scene / "x.tif").exists()
+    with rasterio.open(scene / "near.tif") as ds:
+        w, s_, e, n = ds.bounds
+    # --te: exactly the bounds asked, half a pixel off the snapped grid
+    te = (w + 1.25 + 0.1, s_ + 20.1, e - 20.3, n - 1.25 + 0.1)
+    _ortho(scene, img, scene / "te.tif", "--te", *te, "--tr", 2.5, 2.5, "-r", "near")
+    with rasterio.open(scene / "te.tif") as ds:
+        t = ds.transform
+        assert (t.c, t.f) == (te[0], te[3])
+        assert (ds.width, ds.height) == (round((te[2] - te[0]) / 2.5), round((te[3] - te[1]) /
+                                                                             2.5))
+    # --te --tap, and --bounds: snapped outward to multiples of 2.5 m
+    for extra in (("--te", *te, "--tap"), ("--bounds", *te)):
+        _ortho(scene, img, scene / "tap.tif", *extra, "--tr", 2.5, 2.5, "-r", "near")
+        with rasterio.open(scene / "tap.tif") as ds:
+            t = ds.transform
+            assert t.c / 2.5 == round(t.c / 2.5) and t.f / 2.5 == round(t.f / 2.5)
+            assert t.c <= te[0] and t.f >= te[3] and ds.bounds.right >= te[2]
+            snapped = ds.read(1)
+            r0, c0 = round((n - t.f) / 2.5), round((t.c - w) / 2.5)
+    # the snapped grid is the default grid's, pixel for pixel (same geometry, nearest)
+    full = _read(scene / "near.tif")[0][0]
+    assert np.array_equal(snapped, full[r0:r0 + snapped.shape[0], c0:c0 + snapped.shape[1]])
+
+
+def _rgba(scene):
+    """The scene's image as RGB Byte (G, B derived) with a description, and as RGBA whose
+    alpha hides the left 100 samples and a square; the alpha as a data image of its own."""
+    src = scene / "sim" / "image.tif"
+    with rasterio.open(src) as ds:
+        v = ds.read(1).astype(np.float64)
+        prof = ds.profile
+    u8 = np.clip(v / v.max() * 250, 0, 255).astype(np.uint8)
+    rgb = np.stack([u8, 255 - u8, u8 // 2])
+    alpha = np.full(u8.shape, 255, np.uint8)
+    alpha[:, :100] = 0
+    alpha[150:200, 150:200] = 0
+    prof.update(dtype="uint8", nodata=None, photometric="RGB")
+    paths = {}
+    for name, bands, extra in (("rgb", rgb, {}), ("rgba", np.concatenate([rgb, alpha[None]]),
+                                                  {"alpha": "YES"})):
+        paths[name] = scene / f"{name}.tif"
+        with rasterio.open(paths[name], "w", **{**prof, "count": len(bands), **extra}) as o:
+            o.write(bands)
+            o.set_band_description(1, "red from the pan")
+    paths["mask"] = scene / "mask.tif"
+    with rasterio.open(paths["mask"], "w", **{**prof, "count": 1, "photometric": None}) as o:
+        o.write(alpha[None])
+    return paths
+
+
+def test_colours_alpha_and_dst_alpha(scene):
+    p = _rgba(scene)
+    _ortho(scene, p["rgb"], scene / "rgb_o.tif", "--dst-alpha", "--cog", "--tile", 256)
+    a, prof, ds = _read(scene / "rgb_o.tif")
+    assert ds.colorinterp == (ColorInterp.red, ColorInterp.green, ColorInterp.blue,
+                              ColorInterp.alpha)
+    assert ds.descriptions[0] == "red from the pan" and prof["nodata"] is None
+    assert (prof["blockxsize"], prof["blockysize"]) == (256, 256)  # --tile with --cog
+    assert set(np.unique(a[3])) == {0, 255}
+    # the alpha says where the nodata run has values (independent: the kernel's nodata)
+    _ortho(scene, p["rgb"], scene / "rgb_f.tif", "-ot", "Float32")
+    f = _read(scene / "rgb_f.tif")[0]
+    assert np.array_equal(a[3] == 255, ~np.isnan(f[0]))
+    # an RGBA image: its alpha is a mask, not data. Truth: the alpha orthorectified as data
+    # (bilinear: 255 exactly where every pixel of non-zero weight has alpha 255)
+    _ortho(scene, p["rgba"], scene / "rgba_o.tif")
+    b, prof, ds = _read(scene / "rgba_o.tif")
+    assert ds.colorinterp[3] == ColorInterp.alpha and prof["nodata"] is None
+    _ortho(scene, p["mask"], scene / "mask_o.tif", "-ot", "Float32")
+    m = _read(scene / "mask_o.tif")[0][0]
+    truth = m > 254.99
+    assert np.array_equal(b[3] == 255, truth)
+    assert 0.2 < truth.mean() < (a[3] == 255).mean() - 0.2  # the mask cut a good part
+    # where valid, the data are the RGB ortho's; elsewhere 0
+    assert np.array_equal(b[:3][:, truth], a[:3][:, truth]) and (b[:3][:, ~truth] == 0).all()
+
+
+def test_version_devices_verbosity_threads(scene):
+    res = _run("--version")
+    assert res.exit_code == 0
+    for word in ("GDAL 3.", "PROJ ", "pyopencl ", "OpenCL platform"):
+        assert word in res.output
+    res = _run("devices")
+    assert res.exit_code == 0 and "Portable Computing Language" in res.output
+    assert sum(line.startswith("*") for line in res.output.splitlines()) == 1
+    rows = json.loads(_run("devices", "--json").output)
+    assert sum(r["chosen"] for r in rows) == 1 and all("compute_units" in r for r in rows)
+    assert _run("ortho", "-h").output.startswith("Usage:")
+    res = _ortho(scene, scene / "sim" / "image.tif", scene / "v.tif", "-v", "--tr", 5, 5)
+    assert "grid" in res.output
+    res = _ortho(scene, scene / "sim" / "image.tif", scene / "q.tif", "-q", "-ot", "Byte")
+    assert res.output == ""  # -q: not even the clipping warning
+    # --threads: PoCL's compute units in a fresh process (PoCL reads it once per process)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("POCL_")}
+    out = subprocess.run([sys.executable, "-m", "orthorect.cli", "devices", "--json",
+                          "--threads", "1"], capture_output=True, text=True, env=env,
+                         check=True).stdout
+    pocl = [r for r in json.loads(out) if "Portable" in r["platform"]]
+    assert pocl and all(r["compute_units"] == 1 for r in pocl)
+
+
+def test_batch_columns(tmp_path, scene):
+    from orthorect.batch.job import build_job
+
+    row = {"image": str(scene / "sim" / "image.tif"), "model": str(scene / "sim" /
+                                                                    "truth.json"),
+           "dem": str(scene / "sim" / "dem.tif"), "out": str(tmp_path / "o.tif"),
+           "resampling": "near", "dtype": "float32", "tap": "false", "dst-alpha": "yes"}
+    job, errs = build_job(row, "row 1", tmp_path, None, {})
+    assert not errs
+    o = job.options
+    assert (o["resampling"], o["dtype"], o["tap"], o["dst-alpha"]) == ("nearest", "float32",
+                                                                      False, True)
+    job, errs = build_job({**row, "dtype": "Complex64"}, "row 2", tmp_path, None, {})
+    assert job is None and "dtype" in errs[0] and "Byte" in errs[0]
+
+
+def _inside(geom: dict, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
+    """Points inside a GeoJSON (Multi)Polygon (outer rings less holes; matplotlib's test)."""
+    from matplotlib.path import Path
+
+    polys = geom["coordinates"] if geom["type"] == "MultiPolygon" else [geom["coordinates"]]
+    pts = np.column_stack([lon, lat])
+    inside = np.zeros(len(pts), dtype=bool)
+    for rings in polys:
+        p = Path(rings[0]).contains_points(pts)
+        for hole in rings[1:]:
+            p &= ~Path(hole).contains_points(pts)
+        inside |= p
+    return inside
+
+
+def test_stac_item(scene):
+    from pyproj import Transformer
+
+    s = scene / "sim"
+    ortho, item_path = scene / "stac" / "o.tif", scene / "stac" / "items" / "o.json"
+    item_path.parent.mkdir(parents=True)
+    _ortho(scene, s / "image.tif", ortho, "--stac", item_path, "--cog")
+    item = json.loads(item_path.read_text())
+    props = item["properties"]
+    with rasterio.open(ortho) as ds:
+        mask = ds.dataset_mask() > 0
+        crs, t, shape, bounds = ds.crs, ds.transform, [ds.height, ds.width], list(ds.bounds)
+        tags = json.loads(ds.tags()["ORTHORECT"])
+    # datetime: the scene file's epoch plus its middle line's time (line_time is linear)
+    doc = json.loads((s / "truth.json").read_text())
+    lt = doc["line_time"]
+    import datetime as dt
+
+    epoch = dt.datetime.fromisoformat(doc["epoch"].replace("Z", "+00:00"))
+
+    def at(line):
+        return epoch + dt.timedelta(seconds=lt["reference_time"] + (line - lt[
+            "reference_line"]) * lt["line_period"])
+
+    iso = dt.datetime.fromisoformat
+    assert abs(iso(props["datetime"]) - at(127.5)) < dt.timedelta(microseconds=2)
+    assert abs(iso(props["start_datetime"]) - at(0)) < dt.timedelta(microseconds=2)
+    assert abs(iso(props["end_datetime"]) - at(255)) < dt.timedelta(microseconds=2)
+    # projection and asset: the written file's own
+    assert props["proj:code"] == crs.to_string() and props["proj:shape"] == shape
+    assert props["proj:transform"] == list(t)[:6] and props["proj:bbox"] == bounds
+    asset = item["assets"]["data"]
+    assert (item_path.parent / asset["href"]).resolve() == ortho.resolve()
+    assert asset["roles"] == ["data"] and "cloud-optimized" in asset["type"]
+    assert props["orthorect:grid_error_max_px"] == tags["grid_error_max_px"]
+    assert props["orthorect:model_kind"] == "rigorous" and props["processing:software"]
+    # geometry: holds every valid pixel centre; exceeds them by less than one block of the
+    # reduced mask (2 x 2 px here)
+    rows, cols = np.mgrid[0:shape[0], 0:shape[1]]
+    x, y = t.c + t.a * (cols.ravel() + 0.5), t.f + t.e * (rows.ravel() + 0.5)
+    lon, lat = Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(x, y)
+    inside = _inside(item["geometry"], lon, lat)
+    valid = mask.ravel()
+    assert inside[valid].mean() > 0.995  # centres on the outline itself may test outside
+    assert (inside & ~valid).sum() < 0.03 * valid.sum()
+    w, s_, e, n = item["bbox"]
+    assert w <= lon[valid].min() and e >= lon[valid].max()
+    assert s_ <= lat[valid].min() and n >= lat[valid].max()
+    assert e - w < 1.02 * (lon[valid].max() - lon[valid].min())
+    # pystac validates the core and projection schemas offline (the processing extension's
+    # schema is not bundled: not checked here)
+    pytest.importorskip("jsonschema")
+    from pystac.validation import validate_dict
+
+    d = dict(item, stac_extensions=[u for u in item["stac_extensions"]
+                                    if "processing" not in u])
+    assert any("projection" in u for u in validate_dict(d))
+
+
+def test_stac_of_an_rpc_ortho(scene):
+    s = scene / "sim"
+    rpb = scene / "sim.RPB"
+    res = _run("rpc-fit", s / "truth.json", "--out", rpb, "--dem", s / "dem.tif",
+               "--overwrite")
+    assert res.exit_code == 0, res.output
+    out = scene / "rpc_o.tif"
+    res = _run("ortho", s / "image.tif", "--rpc", rpb, "--dem", s / "dem.tif", "-o", out,
+               "--stac", scene / "rpc_o.json", "--overwrite")
+    assert res.exit_code == 0 and "no acquisition time" in res.output
+    props = json.loads((scene / "rpc_o.json").read_text())["properties"]
+    assert props["orthorect:model_kind"] == "rpc" and "processing" in props[
+        "orthorect:datetime_source"]
+    res = _run("ortho", s / "image.tif", "--rpc", rpb, "--dem", s / "dem.tif", "-o", out,
+               "--stac", scene / "rpc_o.json", "--overwrite", "--datetime",
+               "2013-08-05T10:42:19.4Z")
+    props = json.loads((scene / "rpc_o.json").read_text())["properties"]
+    assert props["datetime"] == "2013-08-05T10:42:19.400000Z"
