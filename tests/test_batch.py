@@ -27,6 +27,8 @@ N_SCENES = 5
 BAD = "s2"  # its image.tif is truncated
 KILL_HOOK = Path(__file__).with_name("batch_kill.py")
 KILL_ONCE_ENV = "ORTHORECT_TEST_KILL_ONCE"  # read by the hook: MARKER:OUTNAME
+BARRIER_ENV = "ORTHORECT_TEST_BARRIER"  # DIR:N, jobs wait until they run in N processes
+PAUSE_ENV = "ORTHORECT_TEST_PAUSE"  # FILE, a split scene's 2nd tile task waits for FILE.go
 
 
 @pytest.fixture(scope="module")
@@ -88,19 +90,38 @@ def _by_id(rep: dict) -> dict:
     return {Path(r["out"]).stem: r for r in rep["jobs"]}
 
 
+def _hooked():
+    """Dask's config with the test hook preloaded into the workers. distributed is imported
+    first: leaving ``dask.config.set`` removes the keys that did not exist before it, and the
+    import adds distributed's defaults under the same "distributed" key (a KeyError: 'comm'
+    in the next LocalCluster otherwise)."""
+    import distributed  # noqa: F401
+
+    return dask.config.set({"distributed.worker.preload": [str(KILL_HOOK)]})
+
+
 def _invoke_killing_workers(monkeypatch, marker: Path, out_name: str, args: list[str]):
     """``orthorect batch ARGS`` (a LocalCluster), the job writing ``out_name`` killing its
     worker process (SIGKILL) in the middle of its scene, once (``marker`` says it happened)."""
     monkeypatch.setenv(KILL_ONCE_ENV, f"{marker}:{out_name}")
-    with dask.config.set({"distributed.worker.preload": [str(KILL_HOOK)]}):
+    with _hooked():
         return CliRunner().invoke(main, ["batch", *args])
 
 
-def test_cluster_two_workers_corrupt_scene_fails_alone(scenes, tmp_path):
+def test_cluster_two_workers_corrupt_scene_fails_alone(scenes, tmp_path, monkeypatch):
+    """Two workers, 5 jobs, one corrupt: it fails alone. Both workers take jobs for certain:
+    each job waits at its start until jobs run in two processes (the hook's barrier)."""
+    import time
+
     root, refs = scenes
     out = tmp_path / "out"
-    r = CliRunner().invoke(main, ["batch", str(_manifest(root)), "--out-dir", str(out),
-                                  "--workers", "2", "--quiet"])
+    (tmp_path / "barrier").mkdir()
+    monkeypatch.setenv(BARRIER_ENV, f"{tmp_path / 'barrier'}:2")
+    t0 = time.perf_counter()
+    with _hooked():
+        r = CliRunner().invoke(main, ["batch", str(_manifest(root)), "--out-dir", str(out),
+                                      "--workers", "2", "--quiet"])
+    wall = time.perf_counter() - t0
     assert r.exit_code == 1, r.output
     assert BAD in r.output and "1 of 5 jobs failed" in r.output
     _check_outputs(out, refs)
@@ -112,8 +133,12 @@ def test_cluster_two_workers_corrupt_scene_fails_alone(scenes, tmp_path):
     for name in refs:
         j = jobs[name]
         assert j["status"] == "ok" and j["error"] is None
-        assert j["seconds"] > 0 and j["mpx_per_s"] > 0 and j["grid_error_max_px"] <= 0.01
-    assert len({j["pid"] for j in jobs.values()}) == 2, "both workers took jobs"
+        assert 0 < j["seconds"] < wall and j["grid_error_max_px"] <= 0.01
+        assert j["mpx_per_s"] == pytest.approx(j["width"] * j["height"] / j["seconds"] / 1e6,
+                                               rel=1e-9)
+        assert (j["width"], j["height"]) == refs[name][0].shape[1:][::-1]
+    pids = {j["pid"] for j in jobs.values() if j["status"] == "ok"}
+    assert len(pids) == 2 and {int(f.name) for f in (tmp_path / "barrier").iterdir()} == pids
     md = (out / "batch-report.md").read_text()
     assert "| s2.tif | failed |" in md and "RasterioIOError" in md
 
@@ -428,23 +453,28 @@ def test_unreachable_scheduler_is_a_clear_error(scenes, tmp_path):
 
 
 def test_ctrl_c_stops_split_scenes_and_leaves_no_partial_output(scenes, tmp_path):
-    """SIGINT while split scenes are being written (1-tile tasks, so each scene takes a while):
-    the batch ends within seconds, no temporary output stays behind, every output present is
-    complete (it has its sidecar)."""
+    """SIGINT while a split scene is being written (1-tile tasks; the hook holds the first
+    scene's second tile task until told, so the interrupt comes at a known point, not after
+    a guessed delay): the batch ends within seconds, no temporary output stays behind, the
+    interrupted scene has no output, every output present is complete (it has its sidecar)."""
     import signal
     import time
 
     root, _ = scenes
     out = tmp_path / "out"
+    flag = tmp_path / "paused.txt"
+    env = dict(os.environ, **{PAUSE_ENV: str(flag),
+                              "DASK_DISTRIBUTED__WORKER__PRELOAD": json.dumps([str(KILL_HOOK)])})
     p = subprocess.Popen([sys.executable, "-m", "orthorect.cli", "batch",
                           str(_manifest(root, "jobs-int.csv")), "--out-dir", str(out),
                           "--workers", "1", "--split-mpx", "0", "--chunk-mpx", "0.0005",
                           "--tile", "16", "--quiet"],
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     t0 = time.monotonic()
-    while not list(out.glob(".*.part-*")) and time.monotonic() - t0 < 60 and p.poll() is None:
+    while not flag.exists() and time.monotonic() - t0 < 60 and p.poll() is None:
         time.sleep(0.05)
-    assert p.poll() is None, "the batch ended before it could be interrupted"
+    assert p.poll() is None and flag.exists(), "the batch never reached its second tile task"
+    paused = Path(flag.read_text().strip())
     p.send_signal(signal.SIGINT)
     t1 = time.monotonic()
     try:
@@ -452,10 +482,11 @@ def test_ctrl_c_stops_split_scenes_and_leaves_no_partial_output(scenes, tmp_path
     except subprocess.TimeoutExpired:
         p.kill()
         raise AssertionError("the batch did not stop within 60 s of SIGINT") from None
+    finally:
+        Path(str(flag) + ".go").write_text("")  # release the held task if the worker lives
     assert p.returncode != 0, output
     assert time.monotonic() - t1 < 30, "stopping took too long"
     assert not list(out.glob(".*.part-*")), "a temporary output was left behind"
-    done = sorted(out.glob("s*.tif"))
-    assert len(done) < 4, "the interrupt came too late to test anything"
-    for f in done:
+    assert not paused.exists(), f"{paused.name} was interrupted, yet it is there"
+    for f in sorted(out.glob("s*.tif")):
         assert sidecar_path(f).exists(), f"{f.name} is there without its sidecar"
