@@ -664,20 +664,21 @@ def image_from_ground(
 # --------------------------------------------------------------------------------------------
 
 
-def _self_check() -> int:
+def _self_check(seeds=(0, 1), heights=(-100.0, 0.0, 1500.0, 3000.0)) -> int:
+    """Round trips image -> ground -> image on every kind of ``tests/foreign_scenes.py``: 0
+    when all are within 1e-6 px (pytest runs it with fewer seeds and heights)."""
     import os
     import sys
 
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from foreign_scenes import KINDS, make_scene
 
-    heights = (-100.0, 0.0, 1500.0, 3000.0)
     worst_px = 0.0
     worst_h = 0.0
     worst_perp = 0.0
     failures = 0
     for kind in KINDS:
-        for seed in (0, 1):
+        for seed in seeds:
             scene = make_scene(kind, seed)
             nl, ns = scene["image"]["lines"], scene["image"]["samples"]
             rng = np.random.default_rng(1000 + seed)
