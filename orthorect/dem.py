@@ -29,7 +29,7 @@ class Grid:
     def __init__(self, data: np.ndarray, transform, crs: CRS, source: str = "<memory>"):
         self.data = np.asarray(data, dtype=np.float64)
         self.transform = transform
-        crs = CRS.from_user_input(crs)
+        crs = self._crs_in = CRS.from_user_input(crs)
         #: the vertical part of a compound CRS (``EGM96 height`` ...), None when it has none
         self.vertical = next((c for c in crs.sub_crs_list if c.is_vertical), None)
         self.crs = crs.sub_crs_list[0] if crs.is_compound else crs  # the cells' plane
@@ -116,6 +116,9 @@ def _ellipsoidal(v: CRS) -> bool:
 class Dem:
     """Ellipsoidal heights from a DEM grid, optionally converted with a geoid grid."""
 
+    filled_cells = 0  # holes given the --dem-fill height (:meth:`filled`)
+    added_cells = 0  # cells of the --dem-fill height added beyond the DEM's ends
+
     def __init__(self, grid: Grid, geoid: Grid | None = None):
         self.grid = grid
         self.geoid = geoid
@@ -157,6 +160,47 @@ class Dem:
     @property
     def source(self) -> str:
         return self.grid.source
+
+    def cell_window(self, lonlat_bounds: tuple[float, float, float, float], pad: int = 2
+                    ) -> tuple[int, int, int, int]:
+        """``(row0, row1, col0, col1)`` of the cells covering lon/lat ``lonlat_bounds`` (W S E N,
+        degrees) plus ``pad`` cells, in this grid's indices (may reach beyond the grid)."""
+        w, s, e, n = lonlat_bounds
+        if self.grid._to_grid is not None:
+            w, s, e, n = self.grid._to_grid.transform_bounds(w, s, e, n, densify_pts=21)
+        t = self.grid.transform
+        cols = sorted(((w - t.c) / t.a, (e - t.c) / t.a))
+        rows = sorted(((n - t.f) / t.e, (s - t.f) / t.e))
+        return (int(np.floor(rows[0])) - pad, int(np.ceil(rows[1])) + pad,
+                int(np.floor(cols[0])) - pad, int(np.ceil(cols[1])) + pad)
+
+    def filled(self, fill: float, lonlat_bounds: tuple[float, float, float, float]) -> Dem:
+        """This DEM with ``fill`` (m, in the DEM's own datum) in its holes and, beyond its ends,
+        over lon/lat ``lonlat_bounds``: ``--dem-fill`` (OTB's ``elev.default`` where the DEM has
+        no value). The counts are in :attr:`filled_cells` (holes) and :attr:`added_cells`."""
+        from affine import Affine
+
+        if not np.isfinite(fill):
+            raise DemError(f"--dem-fill {fill!r}: not a finite number")
+        g = self.grid
+        ny, nx = g.data.shape
+        r0, r1, c0, c1 = self.cell_window(lonlat_bounds)
+        r0, c0 = min(r0, 0), min(c0, 0)
+        r1, c1 = max(r1, ny), max(c1, nx)
+        if (r1 - r0) * (c1 - c0) > 4 * max(ny * nx, 1 << 22):
+            raise DemError(f"{g.source}: the scene reaches far beyond the DEM "
+                           f"({r1 - r0} x {c1 - c0} cells would be needed for {ny} x {nx}); "
+                           "--dem-fill fills holes and ends, give a DEM of the scene")
+        holes = int(np.count_nonzero(np.isnan(g.data)))
+        data = np.full((r1 - r0, c1 - c0), float(fill))
+        inner = g.data
+        data[-r0:-r0 + ny, -c0:-c0 + nx] = np.where(np.isnan(inner), float(fill), inner)
+        t = g.transform
+        tr = t @ Affine.translation(c0, r0)
+        crs = g.crs if g.vertical is None else CRS.from_user_input(g._crs_in)
+        out = Dem(Grid(data, tr, crs, g.source), self.geoid)
+        out.filled_cells, out.added_cells = holes, data.size - ny * nx
+        return out
 
     @property
     def max_slope(self) -> float:

@@ -138,8 +138,9 @@ class GeoModel(ABC):
             w, s, e, nn = dem_bounds(dem)
             raise FootprintError(
                 f"{dem.source}: the DEM does not cover the image footprint ({bad} of "
-                f"{ll.size} border rays miss it; DEM spans lon {w:.5f}..{e:.5f}, "
-                f"lat {s:.5f}..{nn:.5f})")
+                f"{ll.size} border rays miss it or end in its holes; DEM spans lon "
+                f"{w:.5f}..{e:.5f}, lat {s:.5f}..{nn:.5f}; --dem-fill H gives a height where "
+                "it has none)")
         return lon, lat
 
     def gsd(self, h: float = 0.0) -> tuple[float, float]:

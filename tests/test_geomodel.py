@@ -108,3 +108,37 @@ def test_both_kinds_round_trip_through_the_interface(simulated, kind):
     assert np.all(m.valid(line, sample)) and not np.any(m.valid(line - 200, sample))
     gx, gy = m.gsd(1000.0)
     assert 3.0 < gx < 4.0 and 3.0 < gy < 4.0  # ZY-3's 3.5 m fore/aft camera, as simulated
+
+
+@pytest.mark.parametrize("sensor, refined", [("zy3-nadir", False), ("zy3-nadir", True),
+                                             ("spot5-hrs-fore", False)])
+def test_a_rigorous_crop_sees_what_the_full_image_sees(simulated, sensor, refined):
+    """SensorModel.crop: crop pixel (l, s) located and projected as full pixel (l + l0,
+    s + s0), for a look table (ZY-3), a focal plane (SPOT-5) and a seed 000 correction (a
+    LOS-refined scene); a crop beyond the image is refused."""
+    from orthorect.errors import SceneError
+    from orthorect.gcps import read_gcps
+    from orthorect.model.sensor import SensorModel
+    from orthorect.refine.methods import refine
+    from orthorect.scene import load
+
+    sim = simulated(sensor, seed=6, lines=300, samples=280)
+    full = SensorModel(load(sim / "scene.json"))
+    if refined:
+        full, _ = refine(full, read_gcps(sim / "gcps.csv", full.lines, full.samples),
+                         "los-affine")
+        assert full.scene.correction is not None
+    l0, s0 = 37, 51
+    crop = full.crop(l0, s0, 200, 180)
+    assert (crop.lines, crop.samples) == (200, 180)
+    rng = np.random.default_rng(0)
+    ll, ss = rng.uniform(0, 199, 200), rng.uniform(0, 179, 200)
+    h = rng.uniform(0, 800, 200)
+    a = np.stack(crop.to_ground(ll, ss, h))
+    b = np.stack(full.to_ground(ll + l0, ss + s0, h))
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)  # degrees: < 0.1 mm
+    pl, ps = crop.to_image(*b)
+    np.testing.assert_allclose(pl, ll, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(ps, ss, rtol=0, atol=1e-6)
+    with pytest.raises(SceneError, match="not inside"):
+        full.crop(200, 0, 200, 10)

@@ -137,12 +137,12 @@ def run_on_cluster(dicts: list[dict], workers: int | None = None,
                    scheduler: str | None = None, retries: int = 2,
                    progress: Progress | None = None, echo=None,
                    pocl_threads: int | None = None, split_mpx: float = 64.0,
-                   chunk_mpx: float = 4.0) -> list[dict]:
+                   chunk_mpx: float = 4.0, results: list | None = None) -> list[dict]:
     """The jobs (as dicts) on a LocalCluster of ``workers`` processes or on the scheduler at
-    ``scheduler``; results in job order."""
+    ``scheduler``; results in job order, put into ``results`` as they come."""
     echo = echo or (lambda s: None)
     progress = progress or Progress(len(dicts))
-    results: list[dict | None] = [None] * len(dicts)
+    results = [None] * len(dicts) if results is None else results
     client, cluster = connect(workers, scheduler, retries, pocl_threads)
     try:
         _announce(client, echo)

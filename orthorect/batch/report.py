@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
@@ -19,6 +18,7 @@ def summarise(results: list[dict], wall: float, mode: str) -> dict:
         "jobs": len(results), "ok": len(ran),
         "failed": sum(r["status"] == "failed" for r in results),
         "skipped": sum(r["status"] == "skipped" for r in results),
+        "interrupted": sum(r["status"] == "interrupted" for r in results),
         "execution": mode, "wall_seconds": wall,
         "job_seconds": sum(r["seconds"] or 0.0 for r in ran),
         "output_mpx": mpx, "mpx_per_s": mpx / wall if wall > 0 else None,
@@ -37,7 +37,8 @@ def markdown(report: dict) -> str:
     lines = [
         "# Batch report", "",
         f"{t['jobs']} jobs: {t['ok']} ok, {t['failed']} failed, {t['skipped']} skipped "
-        f"(resume); {t['execution']}; wall {t['wall_seconds']:.2f} s, "
+        f"(resume), {t.get('interrupted', 0)} interrupted; {t['execution']}; "
+        f"wall {t['wall_seconds']:.2f} s, "
         f"{fmt(t['mpx_per_s'], '.2f')} Mpx/s, {fmt(t['scenes_per_hour'], '.0f')} scenes/hour; "
         f"grid error max {fmt(t['grid_error_max_px'], '.4f')} px.", "",
         "| job | status | seconds | Mpx/s | size | tile tasks | grid error max (px) | error |",
@@ -54,13 +55,11 @@ def markdown(report: dict) -> str:
 
 def write_report(report: dict, path: str | os.PathLike) -> Path:
     """The report as JSON at ``path`` and as Markdown beside it (``.md``); returns the latter."""
-    from ..io.raster import atomic_path
+    from ..io.outputs import write_json, write_text
 
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(p) as tmp:
-        tmp.write_text(json.dumps(report, indent=1, default=str) + "\n", encoding="utf-8")
+    write_json(p, report, default=str)
     md = p.with_suffix(".md")
-    with atomic_path(md) as tmp:
-        tmp.write_text(markdown(report), encoding="utf-8")
+    write_text(md, markdown(report))
     return md

@@ -31,6 +31,15 @@ def skipped_result(job: Job, doc: dict) -> dict:
             "status": "skipped", "error": None, **{k: r.get(k) for k in _REPORT_KEYS}}
 
 
+def interrupted_result(job: Job) -> dict:
+    """A job that had not finished when the batch was interrupted (Ctrl-C, SIGTERM): its
+    output was not written (the run removed its temporaries); rerun with ``--resume``."""
+    return {"id": job.id, "where": job.where, "image": job.image, "out": job.out,
+            "status": "interrupted", "error": "the batch was interrupted before this job "
+            "finished; nothing of it was written (rerun with --resume)",
+            **{k: None for k in _REPORT_KEYS}}
+
+
 def lost_result(job: dict, exc: BaseException | None) -> dict:
     """A job whose task's workers all died."""
     res = new_result(job)

@@ -82,7 +82,7 @@ def write_sidecar(job: dict, rep: dict, fp: str) -> None:
     """The output is written: record it in the sidecar (size, mtime, shape, SHA-256)."""
     import rasterio
 
-    from ..io.raster import atomic_path
+    from ..io.outputs import write_json
 
     out = Path(job["out"])
     st = out.stat()
@@ -93,8 +93,7 @@ def write_sidecar(job: dict, rep: dict, fp: str) -> None:
            "output": {"size": st.st_size, "mtime_ns": st.st_mtime_ns, "shape": shape,
                       "sha256": sha256_file(out)},
            "report": summary}
-    with atomic_path(sidecar_path(out)) as tmp:
-        tmp.write_text(json.dumps(doc, indent=1, default=str) + "\n", encoding="utf-8")
+    write_json(sidecar_path(out), doc, default=str)
 
 
 def check_complete(job: Job | dict) -> tuple[bool, str, dict | None]:

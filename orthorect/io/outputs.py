@@ -9,8 +9,11 @@ same output left behind (the temporaries of :func:`orthorect.io.raster.atomic_pa
 
 from __future__ import annotations
 
+import contextlib
 import glob
+import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import UsageError
@@ -97,3 +100,32 @@ def check_outputs(outputs: dict[str, str | os.PathLike | None],
             raise OutputError(f"{opt} {path}: the folder {folder} does not exist")
         if not os.access(folder, os.W_OK | os.X_OK):
             raise OutputError(f"{opt} {path}: the folder {folder} is not writable")
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary sibling of ``path``; rename it onto ``path`` only on success.
+
+    Temporaries of ``path`` that a killed run left (their process is gone) are removed first.
+    """
+    path = Path(path)
+    remove_stale_parts(path)
+    tmp = part_name(path)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_text(path: str | os.PathLike, text: str) -> None:
+    """A text file (UTF-8), written whole or not at all (:func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def write_json(path: str | os.PathLike, doc, default=None) -> None:
+    """A JSON document (indented, a final newline), written whole or not at all; ``default``
+    as :func:`json.dumps` takes it."""
+    write_text(path, json.dumps(doc, indent=1, default=default) + "\n")

@@ -5,29 +5,48 @@ from __future__ import annotations
 import contextlib
 import os
 from collections.abc import Iterator
-from pathlib import Path
 
 import numpy as np
 import rasterio
 
-from .outputs import part_name, remove_stale_parts
+from .outputs import atomic_path
+
+__all__ = ["atomic_path", "gdal_warnings", "write_geotiff"]
+
+
+_SAID: set[str] = set()  # GDAL warnings passed on by this process
 
 
 @contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary sibling of ``path``; rename it onto ``path`` only on success.
+def gdal_warnings(what: str) -> Iterator[None]:
+    """Pass GDAL's warnings raised inside the block (an unknown creation option, a value GDAL
+    ignores: ``COMPRESS=FOO``) on once each per process, as warnings of the ``orthorect``
+    logger naming ``what`` (e.g. the user's path); rasterio logs them to ``rasterio._env``,
+    which nobody sees. Printed on stderr when the program configures no logging (Python's
+    last resort)."""
+    import logging
 
-    Temporaries of ``path`` that a killed run left (their process is gone) are removed first.
-    """
-    path = Path(path)
-    remove_stale_parts(path)
-    tmp = part_name(path)
+    seen: list[str] = []
+
+    class _Keep(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            if record.levelno >= logging.WARNING:
+                msg = record.getMessage().removeprefix("CPLE_NotSupported in ")
+                msg = msg.removeprefix("CPLE_IllegalArg in ").removeprefix("CPLE_AppDefined in ")
+                if msg not in seen and msg not in _SAID:
+                    seen.append(msg)
+
+    src = logging.getLogger("rasterio._env")
+    keep = _Keep()
+    src.addHandler(keep)
     try:
-        yield tmp
-        os.replace(tmp, path)
+        yield
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        src.removeHandler(keep)
+        log = logging.getLogger("orthorect")
+        for msg in seen:
+            _SAID.add(msg)
+            log.warning("%s: GDAL: %s", what, msg)
 
 
 def write_geotiff(path: str | os.PathLike, data: np.ndarray, transform=None, crs=None,

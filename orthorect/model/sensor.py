@@ -153,6 +153,12 @@ class SensorModel(GeoModel):
 
     # -- the GeoModel interface ------------------------------------------------------------
 
+    def crop(self, line0: int, sample0: int, lines: int, samples: int) -> SensorModel:
+        """The model of a crop of the image (:func:`~orthorect.scene.crop.crop_scene`)."""
+        from ..scene.crop import crop_scene
+
+        return SensorModel(crop_scene(self.scene, line0, sample0, lines, samples))
+
     def valid(self, line, sample) -> np.ndarray:
         """Inside the image and within the time range the attitude and ephemeris cover."""
         ok = super().valid(line, sample)

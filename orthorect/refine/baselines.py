@@ -141,8 +141,8 @@ def solve_generalised_ridge(prob: Problem, max_iter: int = MAX_ITER, tol: float 
     n = prob.param.n
     if prob.m <= n:
         return Solution(np.zeros(n), False, 0, failed(
-            f"generalised ridge needs redundancy (2n - 12 > 0) to estimate σ̂²; {prob.m // 2} "
-            f"points give {prob.m - n}"), [])
+            f"generalised ridge needs at least {n // 2 + 1} control points (redundancy "
+            f"2n - {n} > 0 to estimate σ̂²); {prob.m // 2} given"), [])
     return regularised_gauss_newton(prob, RidgePenalty(free_iterations), max_iter, tol)
 
 

@@ -68,17 +68,24 @@ def _qde(model: GeoModel, gcps: GcpSet, method: str, robust: bool = False, **opt
         raise RefineError(robust_refused(method))
     res = fit_qde(model.scene, gcps, method=method, **options)
     if not res.converged:
+        from .qde_solvers import NOT_CONVERGED
+
+        why = (res.message or "").removeprefix(NOT_CONVERGED + ": ")
+        if res.iterations == 0 and why:  # refused before iterating (too few points ...)
+            raise RefineError(f"{gcps.source}: {method}: {why}")
         raise RefineError(f"{gcps.source}: {method} did not converge (不收敛) after "
-                          f"{res.iterations} iterations")
+                          f"{res.iterations} iterations" + (f": {why}" if why else ""))
     return SensorModel(to_scene(res, model.scene)), {"iterations": res.iterations}
 
 
 def _rpc_bias(model: GeoModel, gcps: GcpSet, method: str, robust: bool = False
               ) -> tuple[GeoModel, dict]:
     """RPC bias compensation (:func:`~orthorect.rpc.bias.fit_bias`). It has no robust mode:
-    ``robust`` is ignored, as ``orthorect refine --rpc`` always has."""
+    ``robust`` is refused (it was silently ignored once)."""
     from ..rpc.bias import fit_bias
 
+    if robust:
+        raise RefineError(robust_refused(method))
     fixed = fit_bias(model, gcps, method)
     return fixed, {"bias": fixed.bias.tolist()}
 

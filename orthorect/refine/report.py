@@ -12,15 +12,16 @@ import json
 
 import numpy as np
 
-from ..earth import up_vector
+from ..earth import geodetic_to_ecef, up_vector
+from ..errors import OrthorectError
 from ..gcps import GcpSet
-from ..model.locate import ground_at_height, image_from_ground
-from ..model.sensor import SensorModel
+from ..geomodel import GeoModel
 
 
-def enu_errors(model: SensorModel, g: GcpSet) -> np.ndarray:
-    """(n, 3) east/north/up error (m) of located minus surveyed ground points."""
-    p = ground_at_height(model, g.line, g.sample, g.height, extrapolate=True)
+def enu_errors(model: GeoModel, g: GcpSet) -> np.ndarray:
+    """(n, 3) east/north/up error (m) of located minus surveyed ground points: each point's
+    image coordinates located at its own height through the model (any kind)."""
+    p = geodetic_to_ecef(*model.to_ground(g.line, g.sample, g.height))
     d = p - g.xyz
     lon, lat = np.radians(g.lon), np.radians(g.lat)
     east = np.stack([-np.sin(lon), np.cos(lon), np.zeros_like(lon)], axis=-1)
@@ -30,9 +31,9 @@ def enu_errors(model: SensorModel, g: GcpSet) -> np.ndarray:
     return np.stack([np.sum(d * east, -1), np.sum(d * north, -1), np.sum(d * up, -1)], axis=-1)
 
 
-def image_errors(model: SensorModel, g: GcpSet) -> np.ndarray:
+def image_errors(model: GeoModel, g: GcpSet) -> np.ndarray:
     """(n, 2) projected minus measured (line, sample), px."""
-    line, sample = image_from_ground(model, g.xyz)
+    line, sample = model.to_image(g.lon, g.lat, g.height)
     return np.stack([line - g.line, sample - g.sample], axis=-1)
 
 
@@ -42,7 +43,7 @@ def axis_stats(e: np.ndarray) -> dict:
             "rmse": float(np.sqrt(np.mean(e * e)))}
 
 
-def point_report(model: SensorModel, g: GcpSet) -> dict:
+def point_report(model: GeoModel, g: GcpSet) -> dict:
     """Statistics of one set of points (control or check)."""
     if len(g) == 0:
         return {"n": 0}
@@ -76,7 +77,16 @@ def markdown_table(title: str, rep: dict) -> str:
     return "\n".join(rows) + "\n"
 
 
-def residual_plot(path: str, model: SensorModel, g: GcpSet, title: str, scale: float = 50.0
+def _extent(model: GeoModel, g: GcpSet) -> tuple[float, float]:
+    """(lines, samples) of the plot: the image's, or the points' when the model states no
+    size (an RPC file alone)."""
+    try:
+        return float(model.lines), float(model.samples)
+    except OrthorectError:
+        return float(np.max(g.line)) * 1.05 + 1, float(np.max(g.sample)) * 1.05 + 1
+
+
+def residual_plot(path: str, model: GeoModel, g: GcpSet, title: str, scale: float = 50.0
                   ) -> None:
     """Residual vectors (E, N) at the points' image positions, as seed 000 figs. 2-4."""
     import matplotlib
@@ -92,8 +102,9 @@ def residual_plot(path: str, model: SensorModel, g: GcpSet, title: str, scale: f
             ax.quiver(g.sample[sel], g.line[sel], enu[sel, 0], -enu[sel, 1], color=colour,
                       angles="xy", scale_units="xy", scale=1.0 / scale, label=label)
             ax.plot(g.sample[sel], g.line[sel], ".", color=colour)
-    ax.set_xlim(0, model.samples)
-    ax.set_ylim(model.lines, 0)
+    lines, samples = _extent(model, g)
+    ax.set_xlim(0, samples)
+    ax.set_ylim(lines, 0)
     ax.set_xlabel("sample")
     ax.set_ylabel("line")
     ax.set_title(f"{title} (vectors x{scale:g})")

@@ -9,7 +9,6 @@ control points after and of its check points before and after.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -18,7 +17,7 @@ import numpy as np
 
 from ..gcps import GcpSet
 from ..geomodel import GeoModel
-from ..io.raster import atomic_path
+from ..io.outputs import write_json, write_text
 from .methods import find_method, refine
 from .report import markdown_table, point_report
 
@@ -51,16 +50,20 @@ def image_rmse(model: GeoModel, g: GcpSet) -> float:
 
 def _bias_report(before: GeoModel, after: GeoModel, g: GcpSet, method: str, extra: dict,
                  names: tuple[str, str]) -> dict:
-    return {"rpc": names[0], "method": method, **extra,
+    return {"rpc": names[0], "model": names[0], "gcps": names[1], "method": method, **extra,
             "control": {"n": len(g.control), "rmse_px": image_rmse(after, g.control)},
             "check": {"n": len(g.check)}, "check_before_px": image_rmse(before, g.check),
-            "check_after_px": image_rmse(after, g.check)}
+            "check_after_px": image_rmse(after, g.check),
+            "before": {"control": point_report(before, g.control),
+                       "check": point_report(before, g.check)},
+            "after": {"control": point_report(after, g.control),
+                      "check": point_report(after, g.check)}}
 
 
 #: per model kind: the report of its methods' runs, and the report's Markdown twin (or None)
 REPORTS: dict[str, tuple[Callable[..., dict], Callable[[dict], str] | None]] = {
     "rigorous": (_scene_report, _scene_markdown),
-    "rpc": (_bias_report, None),
+    "rpc": (_bias_report, _scene_markdown),
 }
 
 
@@ -78,9 +81,7 @@ def run_refine(model: GeoModel, gcps: GcpSet, method: str, robust: bool = False,
 def write_report(rep: dict, path: str | os.PathLike) -> None:
     """The report as JSON at ``path``, and its Markdown twin beside it (``.md``) where the
     method's model kind has one."""
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(rep, indent=1) + "\n", encoding="utf-8")
+    write_json(path, rep)
     _, markdown = REPORTS[find_method(rep["method"]).kind]
     if markdown is not None:
-        with atomic_path(Path(path).with_suffix(".md")) as tmp:
-            tmp.write_text(markdown(rep), encoding="utf-8")
+        write_text(Path(path).with_suffix(".md"), markdown(rep))

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import rasterio
 
+from ..io.outputs import write_text
 from .model import Rpc
 from .write import rpc_to_rasterio
 
@@ -64,4 +65,4 @@ def write_ossim_geom(rpc: Rpc, path: str | Path, lines: int, samples: int) -> No
     for key, name in (("LINE_NUM_COEFF", "line_num_coeff"), ("LINE_DEN_COEFF", "line_den_coeff"),
                       ("SAMP_NUM_COEFF", "samp_num_coeff"), ("SAMP_DEN_COEFF", "samp_den_coeff")):
         out += [f"{name}_{i:02d}:  {float(c)!r}" for i, c in enumerate(d[key])]
-    Path(path).write_text("\n".join(out) + "\n", encoding="ascii")
+    write_text(path, "\n".join(out) + "\n")

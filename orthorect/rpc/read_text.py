@@ -160,5 +160,28 @@ def read_ossim_geom(path: PathType) -> Rpc:
         c = np.array([value(f"{prefix}{key.lower()}_{i:02d}") for i in range(20)])
         return rpc00a_to_b(c) if fmt == "A" else c
 
-    return build(p, get, coeffs, format="ossim-geom", polynomial_format=fmt,
-                 ossim_type=kv.get(prefix + "type"))
+    rpc = build(p, get, coeffs, format="ossim-geom", polynomial_format=fmt,
+                ossim_type=kv.get(prefix + "type"))
+    rpc.size = _geom_size(p, kv, prefix)
+    return rpc
+
+
+#: no sensor image has more lines or samples than this (the longest Pléiades / WorldView
+#: strips are ~10^5 lines)
+_MAX_SIDE = 10_000_000
+
+
+def _geom_size(p, kv: dict[str, str], prefix: str) -> tuple[int, int] | None:
+    """The image size a ``.geom`` states (``number_lines``, ``number_samples``: OSSIM writes
+    them for the image it describes), None when it states none."""
+    keys = [(k + "number_lines", k + "number_samples") for k in (prefix, "")]
+    lk, sk = next(((a, b) for a, b in keys if a in kv and b in kv), (None, None))
+    if lk is None:
+        return None
+    size = []
+    for k in (lk, sk):
+        v = number(p, k, kv[k])
+        if not (v == int(v) and 1 <= v <= _MAX_SIDE):
+            raise RpcError(f"{p}: {k} = {kv[k]!r} is not an image size (1..{_MAX_SIDE})")
+        size.append(int(v))
+    return size[0], size[1]

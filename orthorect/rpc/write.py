@@ -6,13 +6,12 @@ Our image convention is GDAL's RPC one (0 at the first pixel centre): no origin 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import rasterio.rpc
 
-from ..io.raster import atomic_path
+from ..io.outputs import write_json, write_text
 from .model import Rpc
 from .parse import RPB_NAMES, RPC_JSON, PathType
 
@@ -74,7 +73,7 @@ def write_rpb(rpc: Rpc, path: PathType) -> Path:
         lines.append(f"\t{RPB_NAMES[key]} = (")
         lines += [f"\t\t\t{v}," for v in vals[:-1]] + [f"\t\t\t{vals[-1]});"]
     lines += ["END_GROUP = IMAGE", "END;"]
-    p.write_text("\n".join(lines) + "\n", encoding="ascii")
+    write_text(p, "\n".join(lines) + "\n")  # whole or not at all
     return p
 
 
@@ -88,7 +87,7 @@ def write_rpc_txt(rpc: Rpc, path: PathType) -> Path:
     lines += [f"{k}: {_fmt(v)}" for k, v in _values(rpc).items()]
     for key, coeffs in _coefficients(rpc).items():
         lines += [f"{key}_{i}: {_fmt(c)}" for i, c in enumerate(coeffs, 1)]
-    p.write_text("\n".join(lines) + "\n", encoding="ascii")
+    write_text(p, "\n".join(lines) + "\n")  # whole or not at all
     return p
 
 
@@ -102,5 +101,4 @@ def write_rpc_json(rpc: Rpc, path: PathType) -> None:
                            "HEIGHT_OFF": rpc.h_off, "LINE_SCALE": rpc.line_scale,
                            "SAMP_SCALE": rpc.samp_scale, "LAT_SCALE": rpc.lat_scale,
                            "LONG_SCALE": rpc.lon_scale, "HEIGHT_SCALE": rpc.h_scale}}
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(d, indent=1) + "\n", encoding="utf-8")
+    write_json(path, d)
