@@ -18,6 +18,20 @@
 #define CLAMPI(v, lo, hi) ((v) < (lo) ? (lo) : ((v) > (hi) ? (hi) : (v)))
 #define FLOOR_NONNEG(x) ((int)(x))
 #define IS_NUM(x) ((x) == (x))
+#define IS_FINITE(x) ((x) - (x) == 0.0) /* false for NaN and +-inf */
+/* helpers of per-pixel kernels are always inlined: a call left in the work-item loop stops
+ * PoCL's vectoriser (measured: grid_coords and dem_sample were not inlined, cost 565 > 562,
+ * and the whole per-pixel loop ran scalar) */
+#define ALWAYS_INLINE inline __attribute__((always_inline))
+
+/* (column, row) of the flat index i of a row-major tile `width` pixels wide, without an integer
+ * division (PoCL does not vectorise one: it costs more than the pixel's geometry). (i + 0.5) /
+ * width lies at least 0.5 / width from an integer, far beyond the product's rounding error
+ * (i * 2^-51 / width) for any i < 2^31, so the truncation is the exact quotient. */
+ALWAYS_INLINE double2 tile_xy(int i, int width) {
+    double fy = (double)(int)(((double)i + 0.5) * (1.0 / (double)width));
+    return (double2)((double)i - fy * (double)width, fy);
+}
 
 /* geodetic (radians, metres) -> ECEF (metres) */
 inline double3 geodetic_to_ecef(double lon, double lat, double h) {
@@ -113,19 +127,28 @@ typedef struct {
     double ax, ay;  /* weights along x and y */
 } coarse_cell;
 
-inline coarse_cell coarse_locate(int cols, int rows, double step, double px, double py) {
-    double fx = px / step, fy = py / step; /* tile pixels: >= 0 */
+ALWAYS_INLINE coarse_cell coarse_locate(int cols, int rows, double step, double px, double py) {
+    /* times the reciprocal of a kernel argument: computed once per work-group, where a
+     * division per pixel is not vectorised (the same value for a power-of-two step) */
+    double fx = px * (1.0 / step), fy = py * (1.0 / step); /* tile pixels: >= 0 */
     int ix = CLAMPI(FLOOR_NONNEG(fx), 0, cols - 2);
     int iy = CLAMPI(FLOOR_NONNEG(fy), 0, rows - 2);
     coarse_cell c = {iy * cols + ix, cols, fx - ix, fy - iy};
     return c;
 }
 
-inline double coarse_apply(__global const double *g, coarse_cell c) {
+/* bilinear between the four corners v00 (x0, y0), v01 (x1, y0), v10 (x0, y1), v11 (x1, y1) at
+ * weights ax, ay: the one expression every coarse-grid interpolation uses (the fused pass of
+ * fused.cl caches the corners of a cell and gives the same values) */
+ALWAYS_INLINE double bilin4(double v00, double v01, double v10, double v11, double ax,
+                            double ay) {
+    return (v00 * (1.0 - ax) + v01 * ax) * (1.0 - ay) + (v10 * (1.0 - ax) + v11 * ax) * ay;
+}
+
+ALWAYS_INLINE double coarse_apply(__global const double *g, coarse_cell c) {
     __global const double *r0 = g + c.k;
     __global const double *r1 = r0 + c.cols;
-    return (r0[0] * (1.0 - c.ax) + r0[1] * c.ax) * (1.0 - c.ay) +
-           (r1[0] * (1.0 - c.ax) + r1[1] * c.ax) * c.ay;
+    return bilin4(r0[0], r0[1], r1[0], r1[1], c.ax, c.ay);
 }
 
 inline double coarse_bilinear(__global const double *g, int cols, int rows, double step,

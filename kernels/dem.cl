@@ -4,7 +4,7 @@
  * The geoid, when given, is added on the host to the coarse grid the kernels interpolate. */
 #include "common.h"
 
-inline double dem_bilinear(__global const float *z, int rows, int cols, double row, double col) {
+ALWAYS_INLINE double dem_bilinear(__global const float *z, int rows, int cols, double row, double col) {
     if (!(row >= 0.0 && col >= 0.0 && row <= rows - 1 && col <= cols - 1)) return NAN;
     int r = CLAMPI(FLOOR_NONNEG(row), 0, rows - 2);
     int c = CLAMPI(FLOOR_NONNEG(col), 0, cols - 2);
@@ -15,18 +15,18 @@ inline double dem_bilinear(__global const float *z, int rows, int cols, double r
     return v; /* NaN propagates from any nodata corner */
 }
 
-inline double keys_weight(double x) {
+ALWAYS_INLINE double keys_weight(double x) {
     const double a = -0.5;
-    x = fabs(x);
+    x = x < 0.0 ? -x : x; /* fabs, which PoCL leaves as a call */
     if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0;
     if (x < 2.0) return ((a * x - 5.0 * a) * x + 8.0 * a) * x - 4.0 * a;
     return 0.0;
 }
 
 /* bicubic; falls back to bilinear in the outermost cells where 4x4 support is missing */
-inline double dem_bicubic(__global const float *z, int rows, int cols, double row, double col) {
+ALWAYS_INLINE double dem_bicubic(__global const float *z, int rows, int cols, double row, double col) {
     if (!(row >= 0.0 && col >= 0.0 && row <= rows - 1 && col <= cols - 1)) return NAN;
-    int r = (int)floor(row), c = (int)floor(col);
+    int r = FLOOR_NONNEG(row), c = FLOOR_NONNEG(col); /* row, col >= 0 here */
     if (r < 1 || c < 1 || r > rows - 3 || c > cols - 3) return dem_bilinear(z, rows, cols, row, col);
     double fr = row - r, fc = col - c;
     double wr[4], wc[4];
@@ -44,7 +44,7 @@ inline double dem_bicubic(__global const float *z, int rows, int cols, double ro
     return v;
 }
 
-inline double dem_sample(__global const float *z, int rows, int cols, double row, double col,
+ALWAYS_INLINE double dem_sample(__global const float *z, int rows, int cols, double row, double col,
                          int bicubic) {
     return bicubic ? dem_bicubic(z, rows, cols, row, col) : dem_bilinear(z, rows, cols, row, col);
 }

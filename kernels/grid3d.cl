@@ -19,7 +19,8 @@ __kernel void ortho_exact(__global double *out, int width, int height,
     int pix = n_idx > 0 ? idx[i] : i;
     GROUND_SETUP
     TABLE_SETUP
-    double3 g = pixel_geodetic(&gg, (double)(pix % width), (double)(pix / width));
+    double2 xy = tile_xy(pix, width);
+    double3 g = pixel_geodetic(&gg, xy.x, xy.y);
     double2 ls = (double2)(NAN, NAN);
     if (isfinite(g.z)) {
         double3 p = geodetic_to_ecef(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
@@ -34,59 +35,96 @@ __kernel void ortho_exact(__global double *out, int width, int height,
 }
 
 /* Lagrange weights at t of K = 1..5 equally spaced levels 0..K-1 (the grid refines up to 5),
- * written out: no division, no loop with a test per term */
-inline void lagrange_weights(int levels, double t, double *w) {
+ * written out: no division, no loop with a test per term, no switch (a switch, or a loop whose
+ * trip count is an argument, in the per-pixel code stops PoCL's vectoriser; these branches on
+ * the uniform K become selects). The weights of levels >= K are 0. */
+ALWAYS_INLINE void lagrange_weights(int levels, double t, double *w) {
     double d0 = t, d1 = t - 1.0, d2 = t - 2.0, d3 = t - 3.0, d4 = t - 4.0;
-    switch (levels) {
-    case 2:
+    w[0] = 1.0;
+    w[1] = w[2] = w[3] = w[4] = 0.0;
+    if (levels == 2) {
         w[0] = -d1;
         w[1] = d0;
-        break;
-    case 3:
+    } else if (levels == 3) {
         w[0] = 0.5 * d1 * d2;
         w[1] = -d0 * d2;
         w[2] = 0.5 * d0 * d1;
-        break;
-    case 4:
+    } else if (levels == 4) {
         w[0] = (-1.0 / 6.0) * d1 * d2 * d3;
         w[1] = 0.5 * d0 * d2 * d3;
         w[2] = -0.5 * d0 * d1 * d3;
         w[3] = (1.0 / 6.0) * d0 * d1 * d2;
-        break;
-    case 5:
+    } else if (levels == 5) {
         w[0] = (1.0 / 24.0) * d1 * d2 * d3 * d4;
         w[1] = (-1.0 / 6.0) * d0 * d2 * d3 * d4;
         w[2] = 0.25 * d0 * d1 * d3 * d4;
         w[3] = (-1.0 / 6.0) * d0 * d1 * d2 * d4;
         w[4] = (1.0 / 24.0) * d0 * d1 * d2 * d3;
-        break;
-    default:
-        w[0] = 1.0;
     }
 }
 
 /* grid: K levels x gy x gx nodes x 2 (line, sample); node (j, i) at tile pixel (i*gstep, j*gstep);
- * levels h_k = h0 + k*dh: bilinear in x, y, Lagrange through the K levels at height h */
-inline double2 grid_coords(__global const double *grid, int gx, int gy, int levels, double gstep,
-                           double h0, double dh, double px, double py, double h) {
+ * levels h_k = h0 + k*dh: bilinear in x, y, Lagrange through the K levels at height h.
+ * grid_cell: the cell (flat index of its first node at level 0) and the bilinear weights. */
+ALWAYS_INLINE int grid_cell(int gx, int gy, double gstep, double px, double py, double *wxy) {
     /* x * (1 / step): the reciprocal of a kernel argument is the same for every work-item, so
      * the compiler computes it once per work-group (a division per pixel costs ~4x more) */
     double fx = px * (1.0 / gstep), fy = py * (1.0 / gstep); /* tile pixels: >= 0 */
     int ix = CLAMPI(FLOOR_NONNEG(fx), 0, gx - 2);
     int iy = CLAMPI(FLOOR_NONNEG(fy), 0, gy - 2);
     double ax = fx - ix, ay = fy - iy;
-    double w00 = (1 - ax) * (1 - ay), w01 = ax * (1 - ay), w10 = (1 - ax) * ay, w11 = ax * ay;
+    wxy[0] = (1 - ax) * (1 - ay);
+    wxy[1] = ax * (1 - ay);
+    wxy[2] = (1 - ax) * ay;
+    wxy[3] = ax * ay;
+    return iy * gx + ix;
+}
+
+/* the 8 values of a cell at each of the 5 levels (line, sample of its 4 nodes; a level
+ * k >= K repeats level K - 1) */
+ALWAYS_INLINE void grid_cell_values(__global const double *grid, int gx, int gy, int levels,
+                                    int cell, double *qv) {
+    for (int k = 0; k < 5; k++) {
+        int kk = k < levels ? k : levels - 1;
+        __global const double *q = grid + 2 * (kk * gy * gx + cell);
+        __global const double *q1 = q + 2 * gx;
+        qv[8 * k + 0] = q[0];
+        qv[8 * k + 1] = q[1];
+        qv[8 * k + 2] = q[2];
+        qv[8 * k + 3] = q[3];
+        qv[8 * k + 4] = q1[0];
+        qv[8 * k + 5] = q1[1];
+        qv[8 * k + 6] = q1[2];
+        qv[8 * k + 7] = q1[3];
+    }
+}
+
+/* (line, sample) from a cell's values at height h, summing `terms` levels: 5 (unrolled, the
+ * per-pixel kernels: a level k >= K has weight 0 and rereads level K - 1, already summed, which
+ * adds exactly 0 or keeps a NaN already there) or K (the same values, fewer operations: the
+ * fused pass, whose per-run loop is not vectorised anyway) */
+ALWAYS_INLINE double2 grid_sum(const double *qv, const double *wxy, int levels, double h0,
+                               double dh, double h, int terms) {
     double t = levels > 1 ? (h - h0) * (1.0 / dh) : 0.0;
     double w[5];
     lagrange_weights(levels, t, w);
+    double w00 = wxy[0], w01 = wxy[1], w10 = wxy[2], w11 = wxy[3];
     double l = 0.0, s = 0.0;
-    for (int k = 0; k < levels; k++) {
-        __global const double *q = grid + 2 * ((k * gy + iy) * gx + ix);
-        __global const double *q1 = q + 2 * gx;
-        l += w[k] * (w00 * q[0] + w01 * q[2] + w10 * q1[0] + w11 * q1[2]);
-        s += w[k] * (w00 * q[1] + w01 * q[3] + w10 * q1[1] + w11 * q1[3]);
+    for (int k = 0; k < terms; k++) {
+        const double *q = qv + 8 * k;
+        l += w[k] * (w00 * q[0] + w01 * q[2] + w10 * q[4] + w11 * q[6]);
+        s += w[k] * (w00 * q[1] + w01 * q[3] + w10 * q[5] + w11 * q[7]);
     }
     return (double2)(l, s);
+}
+
+ALWAYS_INLINE double2 grid_coords(__global const double *grid, int gx, int gy, int levels,
+                                  double gstep, double h0, double dh, double px, double py,
+                                  double h) {
+    double wxy[4], qv[40];
+    int cell = grid_cell(gx, gy, gstep, px, py, wxy);
+    grid_cell_values(grid, gx, gy, levels, cell, qv);
+    return grid_sum(qv, wxy, levels, h0, dh, h, 5);
 }
 
 #define GRID_ARGS                                                                    \
@@ -100,9 +138,10 @@ __kernel void ortho_grid(__global double *out, int width, int height,
     if (i >= width * height) return;
     double h = heights[i];
     double2 ls = (double2)(NAN, NAN);
-    if (isfinite(h))
-        ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, (double)(i % width),
-                         (double)(i / width), h);
+    if (IS_FINITE(h)) {
+        double2 xy = tile_xy(i, width);
+        ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, xy.x, xy.y, h);
+    }
     out[2 * i] = ls.x;
     out[2 * i + 1] = ls.y;
 }
@@ -113,7 +152,8 @@ __kernel void ortho_grid_fused(__global double *out, int width, int height, GROU
     int i = get_global_id(0);
     if (i >= width * height) return;
     GROUND_SETUP
-    double px = (double)(i % width), py = (double)(i / width);
+    double2 xy = tile_xy(i, width);
+    double px = xy.x, py = xy.y;
     double h = pixel_height(&gg, px, py);
     double2 ls = (double2)(NAN, NAN);
     if (IS_NUM(h)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, h);
@@ -128,10 +168,11 @@ __kernel void ortho_grid_at(__global double *out, int width, __global const int 
     if (i >= n) return;
     GROUND_SETUP
     int pix = idx[i];
-    double px = (double)(pix % width), py = (double)(pix / width);
+    double2 xy = tile_xy(pix, width);
+    double px = xy.x, py = xy.y;
     double3 g = pixel_geodetic(&gg, px, py);
     double2 ls = (double2)(NAN, NAN);
-    if (isfinite(g.z)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, g.z);
+    if (IS_FINITE(g.z)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, g.z);
     out[2 * i] = ls.x;
     out[2 * i + 1] = ls.y;
 }

@@ -16,7 +16,7 @@ typedef struct {
 } ground_grid;
 
 /* geodetic lon, lat (degrees) and ellipsoidal height (m; NaN outside the DEM or in a hole) */
-inline double3 pixel_geodetic(const ground_grid *g, double px, double py) {
+ALWAYS_INLINE double3 pixel_geodetic(const ground_grid *g, double px, double py) {
     coarse_cell cc = coarse_locate(g->cols, g->rows, g->step, px, py);
     double r = coarse_apply(g->drow, cc), c = coarse_apply(g->dcol, cc);
     double h = dem_sample(g->dem, g->dem_rows, g->dem_cols, r, c, g->bicubic) +
@@ -25,7 +25,7 @@ inline double3 pixel_geodetic(const ground_grid *g, double px, double py) {
 }
 
 /* the ellipsoidal height only (NaN: no DEM value) */
-inline double pixel_height(const ground_grid *g, double px, double py) {
+ALWAYS_INLINE double pixel_height(const ground_grid *g, double px, double py) {
     coarse_cell cc = coarse_locate(g->cols, g->rows, g->step, px, py);
     double r = coarse_apply(g->drow, cc), c = coarse_apply(g->dcol, cc);
     return dem_sample(g->dem, g->dem_rows, g->dem_cols, r, c, g->bicubic) +
@@ -46,5 +46,6 @@ __kernel void tile_heights(__global double *out, int width, int height, GROUND_A
     int i = get_global_id(0);
     if (i >= width * height) return;
     GROUND_SETUP
-    out[i] = pixel_height(&gg, (double)(i % width), (double)(i / width));
+    double2 xy = tile_xy(i, width);
+    out[i] = pixel_height(&gg, xy.x, xy.y);
 }

@@ -100,94 +100,17 @@ RESAMPLE_INLINE int resample_is_nodata(float v, float nodata, int nodata_nan) {
     return v == nodata || (nodata_nan && v != v);
 }
 
-/* one point, methods 1-3 (nt x nt taps); method, nt and before are constants after inlining */
-RESAMPLE_INLINE void resample_point(__global const float *src, int bands, int src_rows,
-                                    int src_cols, int row0, int col0, int img_lines,
-                                    int img_samples, double line, double sample,
-                                    __global float *dst, size_t n, size_t i, const int method,
-                                    const int nt, const int before, float src_nodata,
-                                    int has_src_nodata, float dst_nodata) {
-    int ri[RESAMPLE_MAX_TAPS], ci[RESAMPLE_MAX_TAPS];
-    double wr[RESAMPLE_MAX_TAPS], wc[RESAMPLE_MAX_TAPS];
-    int lint = resample_taps(line, method, nt, before, img_lines, row0, src_rows, ri, wr);
-    int sint = resample_taps(sample, method, nt, before, img_samples, col0, src_cols, ci, wc);
-    const int nd_nan = src_nodata != src_nodata;
-    const size_t plane = (size_t)src_rows * (size_t)src_cols;
-    for (int b = 0; b < bands; b++) {
-        __global const float *p = src + (size_t)b * plane;
-        double acc = 0.0;
-        int bad = 0;
-        for (int r = 0; r < nt; r++) {
-            __global const float *row = p + (size_t)ri[r] * (size_t)src_cols;
-            int ur = !lint || r == before;
-            double racc = 0.0;
-            for (int c = 0; c < nt; c++) {
-                float v = row[ci[c]];
-                int used = ur && (!sint || c == before);
-                bad |= used && has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);
-                racc += used ? wc[c] * (double)v : 0.0; /* unused taps add 0, even NaN ones */
-            }
-            acc += wr[r] * racc;
-        }
-        dst[b * n + i] = bad ? dst_nodata : (float)acc;
-    }
-}
-
-/* one work-item per output point: coords (n x 2 doubles, line then sample) -> dst (bands x n) */
-__kernel void resample(__global const float *src, int bands, int src_rows, int src_cols, int row0,
-                       int col0, int img_lines, int img_samples, __global const double *coords,
-                       __global float *dst, int n, int method, float src_nodata,
-                       int has_src_nodata, float dst_nodata) {
-    size_t i = get_global_id(0);
-    if (i >= (size_t)n) return;
-    double line = coords[2 * i], sample = coords[2 * i + 1];
-    /* NaN fails every comparison, so it is "outside" too */
-    if (!(line >= -0.5 && line <= img_lines - 0.5 && sample >= -0.5 &&
-          sample <= img_samples - 0.5)) {
-        for (int b = 0; b < bands; b++) dst[b * (size_t)n + i] = dst_nodata;
-        return;
-    }
-    if (method == 0) {
-        int r = (int)(line + 0.5), c = (int)(sample + 0.5); /* floor, as both are >= 0 */
-        r = RESAMPLE_CLAMP(r, 0, img_lines - 1) - row0;
-        c = RESAMPLE_CLAMP(c, 0, img_samples - 1) - col0;
-        r = RESAMPLE_CLAMP(r, 0, src_rows - 1);
-        c = RESAMPLE_CLAMP(c, 0, src_cols - 1);
-        const int nd_nan = src_nodata != src_nodata;
-        const size_t plane = (size_t)src_rows * (size_t)src_cols;
-        __global const float *p = src + (size_t)r * (size_t)src_cols + c;
-        for (int b = 0; b < bands; b++) {
-            float v = p[b * plane];
-            int bad = has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);
-            dst[b * (size_t)n + i] = bad ? dst_nodata : v;
-        }
-    } else if (method == 1) {
-        resample_point(src, bands, src_rows, src_cols, row0, col0, img_lines, img_samples, line,
-                       sample, dst, n, i, 1, 2, 0, src_nodata, has_src_nodata, dst_nodata);
-    } else if (method == 2) {
-        resample_point(src, bands, src_rows, src_cols, row0, col0, img_lines, img_samples, line,
-                       sample, dst, n, i, 2, 4, 1, src_nodata, has_src_nodata, dst_nodata);
-    } else {
-        resample_point(src, bands, src_rows, src_cols, row0, col0, img_lines, img_samples, line,
-                       sample, dst, n, i, 3, 6, 2, src_nodata, has_src_nodata, dst_nodata);
-    }
-}
-
 /* The resampled float32 values in the output's integer type, as orthorect.engine.resample.to_dtype
  * does on the host: NaN and values equal to nodata -> nodata, else rounded to nearest with ties
  * to even (rint) and clamped to the type's range. Runs on the device so that only the typed block
  * comes back (1/4 of the bytes for uint8) and the conversion uses every core. Written without
  * rint/fmin/fmax, which PoCL leaves as function calls (measured 3.3 ns/px with them): floor by
- * truncation and a correction, then the tie (x + 0.5 an integer) sent to the even one. */
+ * truncation and a correction, then the tie (x + 0.5 an integer) sent to the even one.
+ * NAME##_value is the rule for one value (also used by the fused pass, fused.cl). */
 #define TO_INT(NAME, T, LO, HI)                                                            \
-    __kernel void NAME(__global const float *v, __global T *out, int n, double nodata) {  \
-        int i = get_global_id(0);                                                          \
-        if (i >= n) return;                                                                \
-        double x = (double)v[i];                                                           \
-        if (x != x || x == nodata) {                                                       \
-            out[i] = (T)nodata;                                                            \
-            return;                                                                        \
-        }                                                                                  \
+    RESAMPLE_INLINE T NAME##_value(float v, double nodata) {                               \
+        double x = (double)v;                                                              \
+        if (x != x || x == nodata) return (T)nodata;                                       \
         long k;                                                                            \
         if (x <= LO) {                                                                     \
             k = (long)LO;                                                                  \
@@ -199,7 +122,12 @@ __kernel void resample(__global const float *src, int bands, int src_rows, int s
             if ((double)k > f) k -= 1;            /* floor of a negative f */              \
             if ((double)k == f && (k & 1)) k -= 1; /* a tie: the even neighbour */         \
         }                                                                                  \
-        out[i] = (T)k;                                                                     \
+        return (T)k;                                                                       \
+    }                                                                                      \
+    __kernel void NAME(__global const float *v, __global T *out, int n, double nodata) {  \
+        int i = get_global_id(0);                                                          \
+        if (i >= n) return;                                                                \
+        out[i] = NAME##_value(v[i], nodata);                                               \
     }
 TO_INT(to_uint8, uchar, 0.0, 255.0)
 TO_INT(to_int8, char, -128.0, 127.0)
@@ -207,3 +135,97 @@ TO_INT(to_uint16, ushort, 0.0, 65535.0)
 TO_INT(to_int16, short, -32768.0, 32767.0)
 TO_INT(to_uint32, uint, 0.0, 4294967295.0)
 TO_INT(to_int32, int, -2147483648.0, 2147483647.0)
+
+/* float32 output: the value as is */
+#define RESAMPLE_AS_FLOAT(v, nodata) (v)
+
+/* RESAMPLE_AT(SFX, ST, OT, CONV) defines resample_at_SFX: every band of one point at (line,
+ * sample) from a source window of type ST (each tap read as float32, exact for 8- and 16-bit
+ * integers), stored as CONV(float32 value, out_nodata) of type OT at dst[b * n + i]. The `resample`
+ * kernel is the (float, float) instance; the fused pass (fused.cl) reads the image's own type and
+ * writes the output type, with the same arithmetic, so the same values. Methods 1-3: nt x nt taps,
+ * method, nt and before constants after inlining. */
+#define RESAMPLE_AT(SFX, ST, OT, CONV)                                                           \
+    RESAMPLE_INLINE void resample_point_##SFX(                                                   \
+        __global const ST *src, int bands, int src_rows, int src_cols, int row0, int col0,       \
+        int img_lines, int img_samples, double line, double sample, __global OT *dst, size_t n,  \
+        size_t i, const int method, const int nt, const int before, float src_nodata,           \
+        int has_src_nodata, float dst_nodata, double out_nodata) {                               \
+        int ri[RESAMPLE_MAX_TAPS], ci[RESAMPLE_MAX_TAPS];                                        \
+        double wr[RESAMPLE_MAX_TAPS], wc[RESAMPLE_MAX_TAPS];                                     \
+        int lint = resample_taps(line, method, nt, before, img_lines, row0, src_rows, ri, wr);   \
+        int sint =                                                                               \
+            resample_taps(sample, method, nt, before, img_samples, col0, src_cols, ci, wc);      \
+        const int nd_nan = src_nodata != src_nodata;                                             \
+        const size_t plane = (size_t)src_rows * (size_t)src_cols;                                \
+        for (int b = 0; b < bands; b++) {                                                        \
+            __global const ST *p = src + (size_t)b * plane;                                      \
+            double acc = 0.0;                                                                    \
+            int bad = 0;                                                                         \
+            for (int r = 0; r < nt; r++) {                                                       \
+                __global const ST *row = p + (size_t)ri[r] * (size_t)src_cols;                   \
+                int ur = !lint || r == before;                                                   \
+                double racc = 0.0;                                                               \
+                for (int c = 0; c < nt; c++) {                                                   \
+                    float v = (float)row[ci[c]];                                                 \
+                    int used = ur && (!sint || c == before);                                     \
+                    bad |= used && has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);  \
+                    racc += used ? wc[c] * (double)v : 0.0; /* unused taps add 0, even NaN */    \
+                }                                                                                \
+                acc += wr[r] * racc;                                                             \
+            }                                                                                    \
+            dst[b * n + i] = CONV(bad ? dst_nodata : (float)acc, out_nodata);                    \
+        }                                                                                        \
+    }                                                                                            \
+    RESAMPLE_INLINE void resample_at_##SFX(                                                      \
+        __global const ST *src, int bands, int src_rows, int src_cols, int row0, int col0,       \
+        int img_lines, int img_samples, double line, double sample, __global OT *dst, size_t n,  \
+        size_t i, int method, float src_nodata, int has_src_nodata, float dst_nodata,            \
+        double out_nodata) {                                                                     \
+        /* NaN fails every comparison, so it is "outside" too */                                 \
+        if (!(line >= -0.5 && line <= img_lines - 0.5 && sample >= -0.5 &&                       \
+              sample <= img_samples - 0.5)) {                                                    \
+            for (int b = 0; b < bands; b++) dst[b * n + i] = CONV(dst_nodata, out_nodata);       \
+            return;                                                                              \
+        }                                                                                        \
+        if (method == 0) {                                                                       \
+            int r = (int)(line + 0.5), c = (int)(sample + 0.5); /* floor, as both are >= 0 */    \
+            r = RESAMPLE_CLAMP(r, 0, img_lines - 1) - row0;                                      \
+            c = RESAMPLE_CLAMP(c, 0, img_samples - 1) - col0;                                    \
+            r = RESAMPLE_CLAMP(r, 0, src_rows - 1);                                              \
+            c = RESAMPLE_CLAMP(c, 0, src_cols - 1);                                              \
+            const int nd_nan = src_nodata != src_nodata;                                         \
+            const size_t plane = (size_t)src_rows * (size_t)src_cols;                            \
+            __global const ST *p = src + (size_t)r * (size_t)src_cols + c;                       \
+            for (int b = 0; b < bands; b++) {                                                    \
+                float v = (float)p[b * plane];                                                   \
+                int bad = has_src_nodata && resample_is_nodata(v, src_nodata, nd_nan);           \
+                dst[b * n + i] = CONV(bad ? dst_nodata : v, out_nodata);                         \
+            }                                                                                    \
+        } else if (method == 1) {                                                                \
+            resample_point_##SFX(src, bands, src_rows, src_cols, row0, col0, img_lines,          \
+                                 img_samples, line, sample, dst, n, i, 1, 2, 0, src_nodata,      \
+                                 has_src_nodata, dst_nodata, out_nodata);                        \
+        } else if (method == 2) {                                                                \
+            resample_point_##SFX(src, bands, src_rows, src_cols, row0, col0, img_lines,          \
+                                 img_samples, line, sample, dst, n, i, 2, 4, 1, src_nodata,      \
+                                 has_src_nodata, dst_nodata, out_nodata);                        \
+        } else {                                                                                 \
+            resample_point_##SFX(src, bands, src_rows, src_cols, row0, col0, img_lines,          \
+                                 img_samples, line, sample, dst, n, i, 3, 6, 2, src_nodata,      \
+                                 has_src_nodata, dst_nodata, out_nodata);                        \
+        }                                                                                        \
+    }
+RESAMPLE_AT(f32, float, float, RESAMPLE_AS_FLOAT)
+
+/* one work-item per output point: coords (n x 2 doubles, line then sample) -> dst (bands x n) */
+__kernel void resample(__global const float *src, int bands, int src_rows, int src_cols, int row0,
+                       int col0, int img_lines, int img_samples, __global const double *coords,
+                       __global float *dst, int n, int method, float src_nodata,
+                       int has_src_nodata, float dst_nodata) {
+    size_t i = get_global_id(0);
+    if (i >= (size_t)n) return;
+    resample_at_f32(src, bands, src_rows, src_cols, row0, col0, img_lines, img_samples,
+                    coords[2 * i], coords[2 * i + 1], dst, (size_t)n, i, method, src_nodata,
+                    has_src_nodata, dst_nodata, 0.0);
+}

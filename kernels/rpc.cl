@@ -31,7 +31,8 @@ __kernel void ortho_rpc(__global double *out, int width, int height, __global co
     if (i >= n) return;
     int pix = n_idx > 0 ? idx[i] : i;
     GROUND_SETUP
-    double3 g = pixel_geodetic(&gg, (double)(pix % width), (double)(pix / width));
+    double2 xy = tile_xy(pix, width);
+    double3 g = pixel_geodetic(&gg, xy.x, xy.y);
     double2 ls = (double2)(NAN, NAN);
     if (IS_NUM(g.z)) ls = rpc_project(coef, norm, g.x, g.y, g.z);
     out[2 * i] = ls.x;

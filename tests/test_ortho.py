@@ -294,15 +294,15 @@ def test_interrupted_run_leaves_no_output(simulated, tmp_path, monkeypatch):
     calls = {"n": 0}
     from orthorect.ortho import prepared_scene as prepared_module
 
-    real = prepared_module.resample_coords
+    real = prepared_module.coarse_grids  # called once per tile, whatever the tile pass
 
     def failing(*a, **k):
         calls["n"] += 1
-        if calls["n"] > 1:
+        if calls["n"] > 2:
             raise KeyboardInterrupt
         return real(*a, **k)
 
-    monkeypatch.setattr(prepared_module, "resample_coords", failing)
+    monkeypatch.setattr(prepared_module, "coarse_grids", failing)
     with pytest.raises(KeyboardInterrupt):
         orthorectify(out / "image.tif", open_model(out / "truth.json"), out / "dem.tif",
                      tmp_path / "o.tif", OrthoOptions(tile=32))

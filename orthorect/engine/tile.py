@@ -55,7 +55,9 @@ class TileKernels:
         self._ground = (cg, args)
         return args
 
-    def _grid_args(self, nodes: np.ndarray, gstep: float, h0: float, dh: float) -> list:
+    def grid_args(self, nodes: np.ndarray, gstep: float, h0: float, dh: float) -> list:
+        """The grid arguments (``GRID_ARGS`` of grid3d.cl) of nodes (K, gy, gx, 2) at levels
+        ``h0 + k dh``, the nodes uploaded."""
         k, gy, gx, _ = nodes.shape
         return [self._buf(nodes), np.int32(gx), np.int32(gy), np.int32(k), np.float64(gstep),
                 np.float64(h0), np.float64(dh)]
@@ -99,7 +101,7 @@ class TileKernels:
         buf = work_buffer(self.eng, idx.size * 16)
         launch(self.eng, "ortho_grid_at", idx.size, buf, np.int32(width),
                self._buf(idx, dtype=np.int32), np.int32(idx.size), *self.ground_args(cg),
-               *self._grid_args(nodes, gstep, h0, dh))
+               *self.grid_args(nodes, gstep, h0, dh))
         return read_back(self.eng, buf, (idx.size, 2))
 
     def grid_buffer(self, cg, height: int, width: int, nodes: np.ndarray, gstep: float,
@@ -109,7 +111,7 @@ class TileKernels:
         n = height * width
         buf = work_buffer(self.eng, n * 16)
         launch(self.eng, "ortho_grid_fused", n, buf, np.int32(width), np.int32(height),
-               *self.ground_args(cg), *self._grid_args(nodes, gstep, h0, dh))
+               *self.ground_args(cg), *self.grid_args(nodes, gstep, h0, dh))
         return buf
 
     def grid(self, h_buf, height: int, width: int, nodes: np.ndarray, gstep: float,
@@ -119,6 +121,6 @@ class TileKernels:
         n = height * width
         buf = work_buffer(self.eng, n * 16)
         launch(self.eng, "ortho_grid", n, buf, np.int32(width), np.int32(height), h_buf,
-               *self._grid_args(nodes, gstep, h0, dh))
+               *self.grid_args(nodes, gstep, h0, dh))
         coords = read_back(self.eng, buf, (n, 2)).reshape(height, width, 2)
         return (coords, buf) if keep else coords

@@ -16,6 +16,7 @@ import rasterio.errors
 
 from ..dem import Dem
 from ..engine.device import get_engine
+from ..engine.fused import fused_supported
 from ..engine.grids import Geodesy, coarse_grids
 from ..engine.models import device_model
 from ..engine.resample import (
@@ -107,11 +108,29 @@ class PreparedScene:
         on_device = self.dtype in DEVICE_INT_TYPES
         if on_device:
             check_nodata(np.dtype(self.dtype), nodata)
+        # the image's type is the output's: coordinates, resampling and conversion in one pass,
+        # launched on a side queue as soon as the tile's source is read, so that it runs while
+        # the host prepares the next tile (coarse grids, grid nodes, error check on the queue)
+        fused = fused_supported(self.dtype) and nodata is not None
+        side = self.side_queue() if fused else None
 
-        def finish(job):
+        def start(job):
+            """The tile's fused pass in flight (engine/fused.py), or None."""
+            _, tg, fut = job
+            if not (fused and tg.grid is not None and fut is not None):
+                return None
+            data = fut.result()
+            if data is None or data.dtype != self.dtype:
+                return None
+            return tg.grid.resample(data, tg.window, size, self.code, self.src_nodata, nodata,
+                                    queue=side)
+
+        def finish(job, run=None):
             (r0, c0, hh, ww), tg, fut = job
             data = fut.result() if fut is not None else None
-            if data is None:
+            if run is not None:  # grid mode, one pass (fused.cl)
+                block = run.result()
+            elif data is None:
                 block = np.full((bands, hh * ww), nodata, dtype=self.dtype)
             else:
                 vals = resample_coords(kern.eng, tg.coords, hh * ww, data, tg.window[0],
@@ -132,12 +151,22 @@ class PreparedScene:
                 a0, a1, b0, b1 = tg.window
                 fut = self.source.submit(a0, b0, a1 - a0, b1 - b0)
             if pending is not None:
-                yield finish(pending)
-            pending = (tile, tg, fut)
+                yield finish(*pending)
+            job = (tile, tg, fut)
+            pending = (job, start(job))
             if progress is not None:
                 progress(done, len(tiles))
         if pending is not None:
-            yield finish(pending)
+            yield finish(*pending)
+
+    def side_queue(self):
+        """A second queue on the scene's device (the fused passes; made once)."""
+        q = self.__dict__.get("_side")
+        if q is None:
+            import pyopencl as cl
+
+            q = self._side = cl.CommandQueue(self.eng.context, self.eng.device)
+        return q
 
     def close(self) -> None:
         """End the source reader (its thread and dataset); the scene can compute again after."""

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dem import Dem
+from ..engine.fused import grid_resample
 from ..engine.grids import CoarseGrids, Geodesy
 from ..engine.tile import TileKernels
 from .options import OrthoOptions
@@ -34,12 +35,52 @@ class TileReport:
 
 
 @dataclass
-class TileGeometry:
-    """What a tile's resampling needs: coordinates on the device and the source window."""
+class TileGrid:
+    """Grid mode: the tile's 3-D inverse grid, from which its coordinates are interpolated (by
+    ``ortho_grid_fused``, or inside the fused pass that also resamples, engine/fused.py)."""
 
-    coords: object | None  # device buffer (n x 2 doubles), None: the tile is all nodata
+    kern: TileKernels
+    cg: CoarseGrids
+    height: int
+    width: int
+    nodes: np.ndarray  # (K, gy, gx, 2) (line, sample)
+    step: float
+    h0: float
+    dh: float
+
+    def coords(self):
+        """The coordinates of every pixel on the device (n x 2 doubles)."""
+        return self.kern.grid_buffer(self.cg, self.height, self.width, self.nodes, self.step,
+                                     self.h0, self.dh)
+
+    def resample(self, src: np.ndarray, window: tuple[int, int, int, int],
+                 size: tuple[int, int], method: int, src_nodata: float | None,
+                 nodata: float, queue=None):
+        """The resampled tile in ``src``'s type, in one pass, in flight on ``queue``: a
+        :class:`~orthorect.engine.fused.FusedRun` (:func:`grid_resample`)."""
+        return grid_resample(self.kern, self.cg, self.height, self.width, self.nodes,
+                             self.step, self.h0, self.dh, src, window[0], window[2], size[0],
+                             size[1], method, src_nodata, nodata, queue=queue, wait=False)
+
+
+@dataclass
+class TileGeometry:
+    """What a tile's resampling needs: coordinates on the device and the source window.
+
+    In grid mode the coordinates are computed when first asked for (:attr:`coords`): the fused
+    pass (``grid.resample``) computes them in the resampling kernel instead."""
+
+    coords_buf: object | None  # device buffer (n x 2 doubles), None: the tile is all nodata
     window: tuple[int, int, int, int] | None  # line0, line1, sample0, sample1 (half-open)
     report: TileReport
+    grid: TileGrid | None = None
+
+    @property
+    def coords(self):
+        """Device buffer of the (line, sample) of every pixel (n x 2 doubles), or None."""
+        if self.coords_buf is None and self.grid is not None:
+            self.coords_buf = self.grid.coords()
+        return self.coords_buf
 
 
 def grid_nodes(kern: TileKernels, geo: Geodesy, row0: int, col0: int, height: int,
@@ -139,10 +180,10 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
         return TileGeometry(None, None, rep)
     if opts.mode == "exact" and not kern.model.newton:
         return TileGeometry(kern.exact_buffer(cg, height, width), win, rep)
-    coords = kern.grid_buffer(cg, height, width, nodes, step, h0, (h1 - h0) / (levels - 1))
+    grid = TileGrid(kern, cg, height, width, nodes, step, h0, (h1 - h0) / (levels - 1))
     if opts.mode == "exact":
-        coords = kern.exact_buffer(cg, height, width, start=coords)
-    return TileGeometry(coords, win, rep)
+        return TileGeometry(kern.exact_buffer(cg, height, width, start=grid.coords()), win, rep)
+    return TileGeometry(None, win, rep, grid)
 
 
 def error_sample_count(per_512: int, height: int, width: int) -> int:

@@ -1,0 +1,164 @@
+"""What the speed work changed, held to what it replaced and to the numpy twins (no timings).
+
+The fused pass (kernels/fused.cl, engine/fused.py) computes in one launch what ortho_grid_fused,
+resample and to_<int> compute one after the other: it must give the same bytes, for every type
+it reads, every method, with and without source nodata, several bands, a geoid, tiles whose
+width is not a multiple of the run length. The chain of numpy twins (pixel heights, the 3-D grid,
+resampling, to_dtype) is the independent truth.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+
+import numpy as np
+import pytest
+
+from orthorect.engine import reference as ref
+from orthorect.engine import reference_ortho as refo
+from orthorect.engine.device import get_engine
+from orthorect.engine.fused import FUSED_TYPES, fused_runs, fused_supported, grid_resample
+from orthorect.engine.grids import CoarseGrids
+from orthorect.engine.resample import METHODS, resample_coords, to_dtype
+from orthorect.engine.tile import TileKernels
+
+IMG = (100, 200)  # the whole image (lines, samples)
+WIN = (10, 70, 20, 150)  # the source window: lines [10, 70), samples [20, 150)
+
+
+def _tile(height: int, width: int, step: float, levels: int, geoid: bool, seed: int):
+    """A tile's inputs: coarse grids over a DEM with a hole, K-level grid nodes whose
+    coordinates depend on x, y and (non-linearly) on the height, some of them outside the
+    image."""
+    rng = np.random.default_rng(seed)
+    dem = (300 + 400 * rng.random((40, 40))).astype(np.float32)
+    dem[20:23, 5:9] = np.nan
+    cstep = 16
+    nc = max(2, math.ceil((width - 1) / cstep) + 1)
+    nr = max(2, math.ceil((height - 1) / cstep) + 1)
+    jj, ii = np.meshgrid(np.arange(nc) * cstep, np.arange(nr) * cstep)
+    drow = -1.5 + ii * (41.0 / max(height, 1)) + 0.01 * jj
+    dcol = 0.5 + jj * (38.0 / max(width, 1)) - 0.02 * ii  # a little outside the DEM: NaN h
+    und = (20 + 3 * np.sin(ii / 30.0) + 0.01 * jj) if geoid else np.zeros_like(drow)
+    cg = CoarseGrids(cstep, nr, nc, np.zeros_like(drow), np.zeros_like(drow), drow, dcol, und)
+    gx = max(2, math.ceil((width - 1) / step) + 1)
+    gy = max(2, math.ceil((height - 1) / step) + 1)
+    h0, h1 = 250.0, 780.0
+    hs = np.linspace(h0, h1, levels)
+    x = np.arange(gx) * step
+    y = np.arange(gy) * step
+    yy, xx = np.meshgrid(y, x, indexing="ij")
+    nodes = np.empty((levels, gy, gx, 2))
+    for k, h in enumerate(hs):
+        t = (h - 500.0) / 500.0
+        nodes[k, ..., 0] = 6.0 + 0.9 * yy + 0.07 * xx + 4.0 * t + 1.5 * t * t
+        nodes[k, ..., 1] = 15.0 + 1.2 * xx - 0.05 * yy - 3.0 * t + 0.8 * t * t
+    return cg, dem, nodes, step, h0, (h1 - h0) / (levels - 1)
+
+
+def _source(dtype: str, bands: int, with_nodata: bool, seed: int):
+    rng = np.random.default_rng(seed + 100)
+    shape = (bands, WIN[1] - WIN[0], WIN[3] - WIN[2])
+    if np.dtype(dtype).kind == "f":
+        src = (rng.random(shape) * 3000 - 100).astype(dtype)
+        nd = float("nan") if with_nodata else None
+    else:
+        info = np.iinfo(dtype)
+        src = rng.integers(info.min, info.max, size=shape, endpoint=True).astype(dtype)
+        nd = float(src.flat[7]) if with_nodata else None
+    if with_nodata:
+        src[:, 5:8, 30:34] = np.nan if np.isnan(nd) else nd
+    return src, nd
+
+
+def _three_kernels(kern, cg, height, width, nodes, step, h0, dh, src, code, nd, dst_nd):
+    """What the pipeline ran before the fused pass: grid coordinates, resample, conversion."""
+    eng = kern.eng
+    coords = kern.grid_buffer(cg, height, width, nodes, step, h0, dh)
+    dt = src.dtype.name
+    on_device = dt in ("uint8", "uint16", "int16")
+    vals = resample_coords(eng, coords, height * width, src, WIN[0], WIN[2], IMG[0], IMG[1],
+                           code, nd, dst_nd, out_dtype=dt if on_device else None)
+    return vals if on_device else to_dtype(vals, dt, dst_nd)
+
+
+CASES = [  # dtype, bands, method, source nodata, geoid, (height, width), grid step, levels
+    ("uint16", 1, "bilinear", False, False, (37, 83), 16.0, 3),
+    ("uint16", 2, "bilinear", True, True, (50, 64), 32.0, 5),
+    ("uint8", 3, "nearest", True, False, (29, 45), 8.0, 2),
+    ("uint8", 1, "bicubic", False, True, (33, 17), 16.0, 4),
+    ("int16", 1, "lanczos", True, False, (21, 70), 16.0, 3),
+    ("int16", 2, "bicubic", False, False, (40, 40), 39.0, 3),
+    ("float32", 1, "bilinear", True, True, (37, 83), 16.0, 3),
+    ("float32", 2, "lanczos", False, False, (19, 33), 4.0, 5),
+]
+
+
+@pytest.mark.parametrize("dtype,bands,method,with_nd,geoid,hw,step,levels", CASES)
+def test_fused_pass_equals_the_three_kernels(dtype, bands, method, with_nd, geoid, hw, step,
+                                             levels):
+    height, width = hw
+    seed = zlib.crc32(repr((dtype, bands, method, hw)).encode()) % 1000  # fixed per case
+    cg, dem, nodes, step, h0, dh = _tile(height, width, step, levels, geoid, seed)
+    src, nd = _source(dtype, bands, with_nd, seed)
+    dst_nd = float("nan") if dtype == "float32" else 0.0
+    kern = TileKernels(None, dem, engine=get_engine())
+    code = METHODS[method]
+    want = _three_kernels(kern, cg, height, width, nodes, step, h0, dh, src, code, nd, dst_nd)
+    got = grid_resample(kern, cg, height, width, nodes, step, h0, dh, src, WIN[0], WIN[2],
+                        IMG[0], IMG[1], code, nd, dst_nd)
+    assert got.dtype == np.dtype(dtype) and got.shape == (bands, height * width)
+    # the same bytes (NaN included): the same arithmetic in one pass
+    assert got.tobytes() == want.tobytes()
+    # and in flight on another queue, waited for later
+    import pyopencl as cl
+
+    side = cl.CommandQueue(kern.eng.context, kern.eng.device)
+    run = grid_resample(kern, cg, height, width, nodes, step, h0, dh, src, WIN[0], WIN[2],
+                        IMG[0], IMG[1], code, nd, dst_nd, queue=side, wait=False)
+    assert run.result().tobytes() == want.tobytes()
+    # the test is not vacuous: values and nodata both occur
+    fill = np.isnan(got) if dtype == "float32" else got == dst_nd
+    assert 0 < fill.mean() < 0.6
+
+
+@pytest.mark.parametrize("dtype,bands,method,with_nd,geoid,hw,step,levels", CASES[::2])
+def test_fused_pass_against_the_numpy_twins(dtype, bands, method, with_nd, geoid, hw, step,
+                                            levels):
+    height, width = hw
+    seed = zlib.crc32(repr((dtype, bands, method, hw)).encode()) % 1000  # fixed per case
+    cg, dem, nodes, step, h0, dh = _tile(height, width, step, levels, geoid, seed)
+    src, nd = _source(dtype, bands, with_nd, seed)
+    dst_nd = float("nan") if dtype == "float32" else 0.0
+    kern = TileKernels(None, dem, engine=get_engine())
+    got = grid_resample(kern, cg, height, width, nodes, step, h0, dh, src, WIN[0], WIN[2],
+                        IMG[0], IMG[1], METHODS[method], nd, dst_nd)
+    h = refo.pixel_geodetic(cg, dem, height, width)[..., 2]
+    coords = refo.ortho_grid(h, nodes, step, h0, dh)
+    vals = ref.resample(src, WIN[0], WIN[2], IMG[0], IMG[1], coords, method, nd, dst_nd)
+    want = to_dtype(vals.reshape(bands, -1), dtype, dst_nd)
+    # the twins divide where the kernels multiply by reciprocals: coordinates agree to ~1e-12
+    # px, so a value may round the other way at an integer's half (rare, by one unit)
+    if dtype == "float32":
+        both = np.isfinite(got) & np.isfinite(want)
+        assert np.array_equal(np.isnan(got), np.isnan(want))
+        scale = float(np.nanmax(np.abs(want)))
+        assert np.max(np.abs(got[both] - want[both])) <= 1e-4 * scale
+    else:
+        d = np.abs(got.astype(np.int64) - want.astype(np.int64))
+        assert d.max() <= 1 and np.mean(d > 0) < 1e-3
+        assert np.array_equal(got == dst_nd, want == dst_nd) or np.mean(
+            (got == dst_nd) != (want == dst_nd)) < 1e-3
+
+
+def test_fused_types_and_runs():
+    assert set(FUSED_TYPES) == {"uint8", "uint16", "int16", "float32"}
+    assert fused_supported("uint16") and not fused_supported("float64")
+    assert not fused_supported("int32")
+    assert fused_runs(512, 512) == 512 * 32 and fused_runs(3, 17) == 3 * 2
+    kern = TileKernels(None, np.zeros((4, 4), np.float32), engine=get_engine())
+    cg, dem, nodes, step, h0, dh = _tile(8, 8, 4.0, 2, False, 0)
+    with pytest.raises(ValueError, match="the fused pass reads"):
+        grid_resample(kern, cg, 8, 8, nodes, step, h0, dh, np.zeros((1, 4, 4), np.float64),
+                      0, 0, 4, 4, 1, None, float("nan"))
