@@ -202,3 +202,17 @@ def write_item(item, path: str | os.PathLike) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(item.to_dict(include_self_link=False, transform_hrefs=False),
                                   indent=1) + "\n", encoding="utf-8")
+
+
+def stac_path(out: str | os.PathLike) -> Path:
+    """Where ``batch --stac`` writes an ortho's Item: beside it, ``NAME.stac.json``."""
+    out = Path(out)
+    return out.with_name(out.stem + ".stac.json")
+
+
+def write_job_item(job: dict, rep: dict, model) -> str:
+    """A batch job's Item beside its output (:func:`stac_path`); its path."""
+    path = stac_path(job["out"])
+    write_item(ortho_item(job["out"], rep, model, path, image=job["image"],
+                          geoid=job.get("geoid")), path)
+    return str(path)

@@ -293,3 +293,102 @@ def test_stac_of_an_rpc_ortho(scene):
                "2013-08-05T10:42:19.4Z")
     props = json.loads((scene / "rpc_o.json").read_text())["properties"]
     assert props["datetime"] == "2013-08-05T10:42:19.400000Z"
+
+
+def test_batch_stac_beside_each_output(scene, tmp_path):
+    s = scene / "sim"
+    man = tmp_path / "jobs.csv"
+    man.write_text("image,model,dem,out,stac,dtype\n"
+                   f"{s / 'image.tif'},{s / 'truth.json'},{s / 'dem.tif'},a.tif,yes,Byte\n"
+                   f"{s / 'image.tif'},{s / 'truth.json'},{s / 'dem.tif'},b.tif,,\n")
+    out = tmp_path / "out"
+    res = _run("batch", man, "--out-dir", out, "--quiet", "-r", "near")
+    assert res.exit_code == 0, res.output
+    item = json.loads((out / "a.stac.json").read_text())
+    assert (out / item["assets"]["data"]["href"]).resolve() == (out / "a.tif").resolve()
+    assert not (out / "b.stac.json").exists()
+    with rasterio.open(out / "a.tif") as a, rasterio.open(out / "b.tif") as b:
+        assert (a.dtypes[0], b.dtypes[0]) == ("uint8", "uint16")
+        assert json.loads(a.tags()["ORTHORECT"])["resampling"] == "nearest"
+    res = _run("batch", man, "--out-dir", tmp_path / "out2", "--quiet", "--stac")
+    assert res.exit_code == 0 and (tmp_path / "out2" / "b.stac.json").exists()
+
+
+def test_progress_bar_stages_rate_eta():
+    import io
+
+    from orthorect.progress import ProgressBar
+
+    s = io.StringIO()
+    bar = ProgressBar("ortho", "tiles", enabled=True, stream=s)
+    bar.stage("planning")
+    for i in range(1, 5):
+        if bar.stage_name != "tiles":
+            bar.stage("tiles", total=4)
+        bar.update(i, 4, tail=f"  job: tile {i}/4")
+    bar.stage("overviews")
+    bar.close()
+    frames = [f.strip() for f in s.getvalue().split("\r") if f.strip()]
+    assert frames[0].startswith("ortho: planning") and "0/? tiles" in frames[0]
+    tiles = [f for f in frames if f.startswith("ortho: tiles")]
+    assert any("4/4 tiles" in f and "tiles/s" in f and "<00:00" in f and "tile 4/4" in f
+               for f in tiles)  # count, rate, ETA, tail
+    assert frames[-1].startswith("ortho: overviews") and "4/4" in frames[-1]
+    quiet = io.StringIO()
+    off = ProgressBar("ortho", "tiles", enabled=False, stream=quiet)
+    off.stage("planning")
+    off.update(1, 2)
+    off.close()
+    assert quiet.getvalue() == "" and off.done == 1
+
+
+def test_pictures(scene, tmp_path):
+    """Each picture is written (a PNG of the expected size), from a real run of its command;
+    the rpc-fit map's maximum is the fit report's own check figure's order."""
+    import matplotlib.image as mpimg
+
+    s = scene / "sim"
+    out = tmp_path / "o.tif"
+    _ortho(scene, s / "image.tif", out, "--quicklook", tmp_path / "ql.png")
+    ql = mpimg.imread(tmp_path / "ql.png")
+    with rasterio.open(out) as ds:
+        assert ql.shape == (ds.height, ds.width, 4)  # under 1024 px: full size, RGBA
+        valid = ds.dataset_mask() > 0
+    assert np.array_equal(ql[..., 3] > 0, valid)  # transparent where no value
+    res = _run("compare", out, s / "texture.tif", "--plot", tmp_path / "cmp.png")
+    assert res.exit_code == 0 and mpimg.imread(tmp_path / "cmp.png").shape[1] > 800
+    res = _run("rpc-fit", s / "truth.json", "--out", tmp_path / "f.RPB", "--dem", s / "dem.tif",
+               "--plot", tmp_path / "rpc.png", "--report", tmp_path / "f.json")
+    assert res.exit_code == 0 and (tmp_path / "rpc.png").exists()
+    rep = json.loads((tmp_path / "f.json").read_text())
+    assert 0 < rep["map"]["max_px"] < 10 * rep["check"]["max_px"] + 1e-6
+    gcps = tmp_path / "gcps.csv"  # the scene was simulated without GCPs: 12 of its own
+    rows = ["id,line,sample,lon,lat,height,role"]
+    from orthorect.model.sensor import SensorModel
+    from orthorect.scene import load
+
+    truth = SensorModel(load(s / "truth.json"))
+    ll, ss = np.meshgrid([20.0, 128.0, 230.0], [15.0, 90.0, 170.0, 240.0], indexing="ij")
+    lon, lat, h = truth.to_ground(ll.ravel(), ss.ravel(), np.full(ll.size, 300.0))
+    for i, (a, b, x, y, z) in enumerate(zip(ll.ravel(), ss.ravel(), lon, lat, h, strict=True)):
+        rows.append(f"p{i},{a},{b},{x:.9f},{y:.9f},{z:.3f},{'control' if i % 2 else 'check'}")
+    gcps.write_text("\n".join(rows) + "\n")
+    res = _run("refine", s / "scene.json", "--gcps", gcps, "--method", "los-shift", "--out",
+               tmp_path / "r.json", "--plot", tmp_path / "r.png")
+    assert res.exit_code == 0, res.output
+    assert mpimg.imread(tmp_path / "r.png").shape[1] >= 1000  # two panels
+
+
+def test_batch_report_footprint_map(scene, tmp_path):
+    s = scene / "sim"
+    man = tmp_path / "jobs.csv"
+    man.write_text("image,model,dem,out\n"
+                   f"{s / 'image.tif'},{s / 'truth.json'},{s / 'dem.tif'},a.tif\n")
+    res = _run("batch", man, "--out-dir", tmp_path / "out", "--quiet")
+    assert res.exit_code == 0, res.output
+    md = (tmp_path / "out" / "batch-report.md").read_text()
+    assert "![footprints of the outputs](batch-report-footprints.png)" in md
+    assert (tmp_path / "out" / "batch-report-footprints.png").stat().st_size > 1000
+    rep = json.loads((tmp_path / "out" / "batch-report.json").read_text())
+    with rasterio.open(tmp_path / "out" / "a.tif") as ds:
+        assert rep["jobs"][0]["bounds"] == pytest.approx(list(ds.bounds))

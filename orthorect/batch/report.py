@@ -32,7 +32,8 @@ def fmt(v, spec: str = ".3f") -> str:
     return "" if v is None else format(v, spec)
 
 
-def markdown(report: dict) -> str:
+def markdown(report: dict, picture: str | None = None) -> str:
+    """The report as Markdown; ``picture``: the footprint map's file name, shown first."""
     t = report["totals"]
     lines = [
         "# Batch report", "",
@@ -44,6 +45,8 @@ def markdown(report: dict) -> str:
         "| job | status | seconds | Mpx/s | size | tile tasks | grid error max (px) | error |",
         "|---|---|---:|---:|---|---:|---:|---|",
     ]
+    if picture:
+        lines[2:2] = [f"![footprints of the outputs]({picture})", ""]
     for r in report["jobs"]:
         size = f"{r['width']} x {r['height']}" if r.get("width") else ""
         err = (r.get("error") or "").replace("|", "\\|").replace("\n", " ")
@@ -61,5 +64,24 @@ def write_report(report: dict, path: str | os.PathLike) -> Path:
     p.parent.mkdir(parents=True, exist_ok=True)
     write_json(p, report, default=str)
     md = p.with_suffix(".md")
-    write_text(md, markdown(report))
+    write_text(md, markdown(report, _footprint_map(report, p)))
     return md
+
+
+def _footprint_map(report: dict, p: Path) -> str | None:
+    """The outputs' footprints drawn beside the report (``NAME-footprints.png``, matplotlib);
+    its file name, or None when no job wrote an output (or drawing failed: said, not fatal)."""
+    if not any(r.get("status") == "ok" and r.get("bounds") for r in report["jobs"]):
+        return None
+    import logging
+
+    from ..plots import footprint_map
+
+    png = p.with_name(p.stem + "-footprints.png")
+    try:
+        footprint_map(png, report["jobs"])
+    except Exception as exc:  # noqa: BLE001 - a picture must not fail the finished batch
+        logging.getLogger("orthorect.batch").warning("batch report: no footprint map (%s)",
+                                                     exc)
+        return None
+    return png.name

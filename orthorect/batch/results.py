@@ -8,7 +8,7 @@ import os
 from .job import Job
 
 _REPORT_KEYS = ("seconds", "mpx_per_s", "width", "height", "grid_error_max_px",
-                "grid_error_rms_px")
+                "grid_error_rms_px", "crs", "bounds")
 
 
 def new_result(job: dict) -> dict:

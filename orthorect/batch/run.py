@@ -34,9 +34,14 @@ def run_job(job: dict, progress=None) -> dict:
     quiet_warnings()
     try:
         fp = prepare_output(job)
-        rep = orthorectify(job["image"], job_model(job), job["dem"], job["out"],
+        model = job_model(job)
+        rep = orthorectify(job["image"], model, job["dem"], job["out"],
                            job_options(job), geoid=job["geoid"],
                            progress=progress or worker_progress(job["id"]))
+        if job["options"].get("stac"):  # batch --stac / a stac column: the Item beside
+            from ..stac import write_job_item
+
+            rep["stac"] = write_job_item(job, rep, model)
         write_sidecar(job, rep, fp)
         mark_ok(res, rep)
     except Exception as exc:  # noqa: BLE001 - a job's failure is its result

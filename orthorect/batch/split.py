@@ -134,6 +134,10 @@ def run_split_job(client, job: dict, chunk_px: float = 4e6, progress=None, prior
                     progress(done, len(plan.tiles))
 
         rep = write_output(plan, job["out"], job_options(job), blocks(), t0)
+        if job["options"].get("stac"):  # the Item beside the output (stac.py)
+            from ..stac import write_job_item
+
+            rep["stac"] = write_job_item(job, rep, job_model(job))
         write_sidecar(job, rep, fp)
         mark_ok(res, rep)
     except Exception as exc:  # noqa: BLE001 - a job's failure is its result

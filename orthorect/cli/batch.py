@@ -9,23 +9,9 @@ from pathlib import Path
 
 import click
 
-from .options import ProgressLine, ortho_options, parse_co
+from .options import ProgressLine, ortho_options, ortho_values, quiet_option
 
 __all__ = ["batch"]
-
-_ORTHO_KEYS = ("crs", "res", "bounds", "resampling", "mode", "tolerance", "nodata", "cog",
-               "tile", "dem_resampling", "device")
-
-
-def _defaults(opts: dict) -> dict:
-    """The jobs' defaults from the command's ortho options (those given)."""
-    defaults = {k.replace("_", "-"): opts[k] for k in _ORTHO_KEYS if opts[k] is not None}
-    if "bounds" in defaults:
-        defaults["bounds"] = tuple(defaults["bounds"])
-    if opts["co"]:
-        defaults["co"] = parse_co(opts["co"])
-    return defaults
-
 
 def _jobs(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern, defaults):
     from ..batch import glob_jobs, read_manifest
@@ -65,8 +51,10 @@ def _jobs(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern
 @click.option("--retries", default=2, show_default=True, type=click.IntRange(0, None),
               help="Reruns of a task whose worker died (LocalCluster: Dask's allowed-failures; "
                    "an external scheduler keeps its own).")
-@click.option("--pocl-threads", default=None, type=click.IntRange(1, None),
-              help="--workers: PoCL threads per worker (default: PoCL's own, all cores).")
+@click.option("--threads", "--pocl-threads", "pocl_threads", default=None,
+              type=click.IntRange(1, 1024),
+              help="PoCL threads of this process and, with --workers, of each worker "
+                   "(default: PoCL's own, all cores).")
 @click.option("--split-mpx", default=64.0, show_default=True, type=click.FloatRange(0, None),
               help="On a cluster, split scenes of at least this many source Mpx into tile "
                    "tasks (assembled by one writer here).")
@@ -78,10 +66,13 @@ def _jobs(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern
 @click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False),
               help="JSON report (and a .md twin); default OUT_DIR/batch-report.json.")
 @click.option("--dry-run", is_flag=True, help="Validate and list the jobs, run nothing.")
-@click.option("--quiet", is_flag=True, help="No progress bar, no summary.")
+@click.option("--stac", is_flag=True, default=None,
+              help="A STAC Item beside each output (NAME.stac.json), for every job without "
+                   "its own stac column.")
+@quiet_option()
 def batch(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern, workers,
           scheduler, retries, pocl_threads, split_mpx, chunk_mpx, resume, report_path, dry_run,
-          quiet, **ortho) -> None:
+          quiet, stac, **ortho) -> None:
     """Orthorectify many scenes: from a MANIFEST (CSV or JSON) or the IMAGES glob.
 
     \b
@@ -90,17 +81,23 @@ def batch(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern
         --dem '{dir}/dem.tif' --out-dir ortho/ --workers 4 --resume
 
     Manifest columns: image, model or rpc, dem, out; optional id, geoid and any ortho option
-    by its long name (crs, res, bounds, resampling, mode, tolerance, nodata, co, cog, tile,
-    dem-resampling, device). Pattern fields: {path} {dir} {name} {stem} {ext} {parent}
-    {reldir}. Exit status 1 when any job failed, 2 when the jobs are invalid (nothing ran).
+    by its long name (crs, res, bounds, tap, resampling, mode, tolerance, nodata, co, cog,
+    tile, dem-resampling, device, dem-fill, dtype, dst-alpha, stac). Pattern fields: {path}
+    {dir} {name} {stem} {ext} {parent} {reldir}. Exit status 1 when any job failed, 2 when the
+    jobs are invalid (nothing ran).
     """
     from ..batch import check_complete, run_batch  # (Dask loads only when a batch runs)
     from ..batch.report import fmt
 
     if workers and scheduler:
         raise click.UsageError("give --workers or --scheduler, not both")
+    if pocl_threads:
+        from ..engine.device import set_threads
+
+        set_threads(pocl_threads)
+    # the jobs' defaults: the ortho options given, by their manifest names
     jobs = _jobs(jobs_arg, out_dir, model_pattern, rpc_pattern, dem, geoid, out_pattern,
-                 _defaults(ortho))
+                 {**ortho_values(ortho), **({"stac": True} if stac else {})})
     if dry_run:
         for j in jobs:
             done = "  (complete)" if resume and check_complete(j)[0] else ""

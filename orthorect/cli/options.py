@@ -3,15 +3,20 @@ reports."""
 
 from __future__ import annotations
 
-import json
+import logging
 import math
-import sys
-import threading
-import time
 
 import click
 
-from ..ortho.options import DEM_RESAMPLING, MODES, RESAMPLING, parse_creation_options
+from ..ortho.options import (
+    DEM_RESAMPLING,
+    DTYPES,
+    MODES,
+    RESAMPLING,
+    RESAMPLING_ALIASES,
+    parse_creation_options,
+)
+from ..progress import ProgressBar
 
 #: heights of the ground (m) an option may give: ``orthorect.gcps.HEIGHT_RANGE`` (the Dead Sea
 #: shore to above Everest, with room), and the largest image
@@ -19,6 +24,25 @@ from ..ortho.options import DEM_RESAMPLING, MODES, RESAMPLING, parse_creation_op
 #: starts without numpy (a test holds them equal)
 HEIGHTS = (-1000.0, 10000.0)
 MAX_LINES, MAX_SAMPLES = 10_000_000, 1_000_000
+
+
+class InputFile(click.Path):
+    """An input file: it exists, is not a folder, and is a regular file (a FIFO or a device
+    would block the reader for ever or be read as garbage); ``-`` with ``allow_dash``."""
+
+    def __init__(self, allow_dash: bool = False):
+        super().__init__(exists=True, dir_okay=False, allow_dash=allow_dash)
+
+    def convert(self, value, param, ctx):
+        import os
+        import stat
+
+        rv = super().convert(value, param, ctx)
+        if not (self.allow_dash and str(value) == "-"):
+            if not stat.S_ISREG(os.stat(rv).st_mode):
+                self.fail(f"{click.format_filename(value)!r} is not a regular file (a FIFO, "
+                          "socket or device cannot be read as an input)", param, ctx)
+        return rv
 
 
 class Finite(click.ParamType):
@@ -87,7 +111,9 @@ def check_paths(outputs: dict, inputs: dict, overwrite: bool) -> None:
 
 def ortho_options(defaults: bool = True):
     """The ortho options of ``ortho`` (``defaults``: with the ortho defaults) and of ``batch``
-    (without: a value left out takes each job's own or the ortho default)."""
+    (without: a value left out takes each job's own or the ortho default); GDAL's names
+    (``gdalwarp -r -tr -te -tap -ot -dstalpha``) beside ours. :func:`ortho_values` turns the
+    parsed values into the options by their manifest names."""
 
     def d(value):
         return value if defaults else None
@@ -101,11 +127,33 @@ def ortho_options(defaults: bool = True):
                           "parses.")),
         click.option("--res", type=POSITIVE, default=None,
                      help=h("Output resolution in CRS units (default: the GSD, rounded).")),
+        click.option("--tr", type=POSITIVE, nargs=2, default=None, metavar="XRES YRES",
+                     help=h("As gdalwarp -tr: the resolution (square pixels: XRES = YRES).")),
         click.option("--bounds", type=Finite(), nargs=4, default=None, metavar="W S E N",
-                     help=h("Output bounds in the output CRS (default: the footprint on the "
-                          "DEM).")),
-        click.option("--resampling", default=d("bilinear"), show_default=defaults,
-                     type=click.Choice(list(RESAMPLING))),
+                     help=h("Output bounds in the output CRS, snapped outward to multiples of "
+                          "the resolution (as gdalwarp -te -tap; default: the footprint on "
+                          "the DEM, snapped).")),
+        click.option("--te", type=Finite(), nargs=4, default=None, metavar="W S E N",
+                     help=h("Exact output bounds, as gdalwarp -te: the grid starts at W N, "
+                          "round((E-W)/res) pixels across; snapped with --tap.")),
+        click.option("--tap", is_flag=True, default=None,
+                     help=h("Target-aligned pixels: --te snapped outward to multiples of the "
+                          "resolution (what --bounds and the default footprint do).")),
+        click.option("-r", "--resampling", default=d("bilinear"), show_default=defaults,
+                     type=click.Choice(list(RESAMPLING) + list(RESAMPLING_ALIASES),
+                                       case_sensitive=False),
+                     help=h("Resampling of the image (near = nearest, cubic = bicubic: Keys "
+                          "a = -0.5; lanczos: Lanczos-3).")),
+        click.option("-ot", "--dtype", default=None, metavar="TYPE",
+                     type=click.Choice(list(DTYPES) + [n for n in DTYPES.values()
+                                                       if n not in map(str.lower, DTYPES)],
+                                       case_sensitive=False),
+                     help=h("Output type, as gdalwarp -ot: " + ", ".join(DTYPES) + " (or "
+                          "numpy's names; default: the image's); integers clip to their "
+                          "range.")),
+        click.option("--dst-alpha", is_flag=True, default=None,
+                     help=h("An alpha band (255, or the type's largest value, where valid) "
+                          "instead of nodata; an image's own alpha band is kept as one.")),
         click.option("--mode", default=d("grid"), show_default=defaults,
                      type=click.Choice(list(MODES)),
                      help=h("grid: 3-D inverse grid with a measured error; exact: the exact "
@@ -120,12 +168,16 @@ def ortho_options(defaults: bool = True):
         click.option("--cog", is_flag=True, default=False if defaults else None,
                      help=h("Write a Cloud Optimized GeoTIFF.")),
         click.option("--tile", default=d(512), show_default=defaults,
-                     type=click.IntRange(16, 4096), help=h("Output tile size (px).")),
+                     type=click.IntRange(16, 4096),
+                     help=h("Output tile size (px); with --cog also the COG's block size.")),
         click.option("--dem-resampling", default=d("bilinear"), show_default=defaults,
                      type=click.Choice(list(DEM_RESAMPLING))),
         click.option("--device", default=None,
                      help=h("OpenCL device: P:D or a name substring (default: "
                           "ORTHORECT_DEVICE).")),
+        click.option("--dem-fill", type=HEIGHT, default=None, metavar="H",
+                     help=h("Height (m, in the DEM's datum) where the DEM has holes or ends "
+                          "(default: those pixels are nodata, counted and said).")),
     ]
 
     def decorate(f):
@@ -136,51 +188,122 @@ def ortho_options(defaults: bool = True):
     return decorate
 
 
-class ProgressLine:
-    """One line on a terminal, redrawn in place: ``label [#####.....] done/total unit`` and an
-    optional tail (what runs now). Thread-safe; draws at most every 0.1 s (and at the end)."""
+#: click's names of the :func:`ortho_options` -> their manifest names (``ortho_values``)
+_ORTHO_NAMES = {"crs": "crs", "resampling": "resampling", "mode": "mode",
+                "tolerance": "tolerance", "nodata": "nodata", "cog": "cog", "tile": "tile",
+                "dem_resampling": "dem-resampling", "device": "device", "dtype": "dtype",
+                "dst_alpha": "dst-alpha", "dem_fill": "dem-fill"}
 
-    def __init__(self, label: str, unit: str, total: int = 0, enabled: bool = True,
-                 stream=None):
-        self.label, self.unit, self.total = label, unit, total
-        self.enabled = enabled
-        self.stream = stream or sys.stderr
-        self.done = 0
-        self.extra = ""
-        self.tail = ""
-        self._last = 0.0
-        self._lock = threading.Lock()
 
-    def update(self, done: int, total: int | None = None, tail: str | None = None,
-               extra: str | None = None, force: bool = False) -> None:
-        with self._lock:
-            self.done = done
-            self.total = self.total if total is None else total
-            self.tail = self.tail if tail is None else tail
-            self.extra = self.extra if extra is None else extra
-            if force or self.done == self.total or time.monotonic() - self._last > 0.1:
-                self.draw()
+def ortho_values(v: dict) -> dict:
+    """The ortho options by their manifest names (what ``OrthoOptions.from_mapping`` and the
+    batch defaults take) from the values :func:`ortho_options` parsed, those given only:
+    ``--tr X X`` is ``res``, ``--te`` is ``bounds`` exactly (``tap`` false unless ``--tap``),
+    ``--co`` items a dict. Disagreeing options are a usage error."""
+    from ..errors import UsageError
 
-    def draw(self) -> None:
-        if not self.enabled:
-            return
-        self._last = time.monotonic()
-        width = 30
-        k = int(width * self.done / max(self.total, 1))
-        line = (f"{self.label} [{'#' * k}{'.' * (width - k)}] {self.done}/{self.total} "
-                f"{self.unit}{self.extra}{self.tail}")
-        self.stream.write(f"\r{line}\x1b[K")
-        self.stream.flush()
+    out = {_ORTHO_NAMES[k]: v[k] for k in _ORTHO_NAMES if v.get(k) is not None}
+    res, tr = v.get("res"), v.get("tr")
+    if tr:
+        x, y = tr
+        if abs(x - y) > 1e-9 * max(x, y):
+            raise UsageError(f"--tr {x:g} {y:g}: the output's pixels are square; give XRES = "
+                             "YRES")
+        if res is not None and res != x:
+            raise UsageError(f"--res {res:g} and --tr {x:g} {y:g} disagree; give one")
+        res = x
+    if res is not None:
+        out["res"] = res
+    bounds, te = v.get("bounds"), v.get("te")
+    if bounds and te:
+        raise UsageError("give --bounds (snapped) or --te (exact), not both")
+    if bounds:
+        out["bounds"] = tuple(bounds)
+    elif te:
+        out["bounds"], out["tap"] = tuple(te), bool(v.get("tap"))
+    if v.get("co"):
+        out["co"] = parse_co(v["co"])
+    return out
 
-    def close(self) -> None:
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
+
+def _set_verbosity(ctx: click.Context, param: click.Parameter, value):
+    """``-q`` / ``-v`` / ``-vv``: the level of the ``orthorect`` loggers' messages on stderr
+    (errors only / info / debug; warnings by default)."""
+    ctx.meta[f"orthorect.{param.name}"] = value
+    quiet, verbose = ctx.meta.get("orthorect.quiet"), ctx.meta.get("orthorect.verbose") or 0
+    level = (logging.ERROR if quiet else logging.DEBUG if verbose >= 2 else
+             logging.INFO if verbose == 1 else logging.WARNING)
+    setup_logging(level)
+    return value
+
+
+class _EchoHandler(logging.Handler):
+    """A logging handler writing through click (the stderr of the moment, as CliRunner swaps
+    it): ``orthorect: warning: ...`` for warnings and errors, the message for info."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        msg = record.getMessage()
+        if record.levelno >= logging.WARNING:
+            msg = f"orthorect: {record.levelname.lower()}: {msg}"
+        elif record.levelno < logging.INFO:
+            msg = f"[{record.name}] {msg}"
+        click.echo(msg, err=True)
+
+
+def setup_logging(level: int) -> None:
+    """One handler on the ``orthorect`` logger at ``level`` (installed once per process)."""
+    log = logging.getLogger("orthorect")
+    handler = next((h for h in log.handlers if getattr(h, "_orthorect", False)), None)
+    if handler is None:
+        handler = _EchoHandler(level)
+        handler._orthorect = True  # type: ignore[attr-defined]
+        log.addHandler(handler)
+    handler.setLevel(level)
+    log.setLevel(min(level, logging.INFO))  # the handler's level filters
+
+
+def quiet_option(text: str = "Errors only: no warnings, no progress bar, no summary."):
+    """``-q/--quiet`` (its value passed on: the commands with a progress bar read it)."""
+    return click.option("-q", "--quiet", is_flag=True, callback=_set_verbosity,
+                        is_eager=True, help=text)
+
+
+def add_verbosity(cmd: click.Command) -> click.Command:
+    """``-v/--verbose`` (repeatable) on ``cmd``, and ``-q/--quiet`` unless it has its own."""
+    names = {p.name for p in cmd.params}
+    if "verbose" not in names:
+        cmd.params.append(click.Option(["-v", "--verbose"], count=True, expose_value=False,
+                                       callback=_set_verbosity, is_eager=True,
+                                       help="More messages on stderr (-vv: debug)."))
+    if "quiet" not in names:
+        cmd.params.append(click.Option(["-q", "--quiet"], is_flag=True, expose_value=False,
+                                       callback=_set_verbosity, is_eager=True,
+                                       help="Errors only on stderr."))
+    return cmd
+
+
+def _set_threads(ctx: click.Context, param: click.Parameter, value):
+    if value is not None:
+        from ..engine.device import set_threads
+
+        set_threads(value)
+    return value
+
+
+def threads_option(*names: str):
+    """``--threads N``: PoCL's CPU threads for this run (set before any device is used)."""
+    return click.option(*(names or ("--threads",)), "threads", type=click.IntRange(1, 1024),
+                        default=None, callback=_set_threads, expose_value=False,
+                        help="CPU threads of the OpenCL CPU device (PoCL; default: all "
+                             "cores).")
+
+
+#: the command line's progress bar (tqdm; one implementation: :mod:`orthorect.progress`)
+ProgressLine = ProgressBar
 
 
 def write_json(path: str, doc: dict) -> None:
     """A JSON report, written whole or not at all."""
-    from ..io.raster import atomic_path
+    from ..io.outputs import write_json as write
 
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    write(path, doc)
