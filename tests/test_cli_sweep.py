@@ -41,6 +41,8 @@ BASE = {
     "simulate": ["simulate", "{out}/s", "--lines", "32", "--samples", "32", "--no-render",
                  "--gcps", "8", "--control", "4"],
     "devices": ["devices"],
+    "bench": ["bench", "--size", "256", "--repeat", "1", "--no-peers", "--json",
+              "{out}/b.json"],
 }
 #: per command, the file slots and what a file of the wrong format is there
 SLOTS = {
@@ -77,6 +79,8 @@ NUMBERS = {
               ["--bounds", "0", "0", "1", "1", "--te", "0", "0", "1", "1"],
               ["--cog", "--tile", "100"], ["--threads", "0"]],
     "devices": [["--threads", "0"], ["--json", "--threads", "x"]],
+    "bench": [["--size", "10"], ["--repeat", "0"], ["--jobs", "nope"],
+              ["--device", "no-such-device"]],
     "refine": [["--method", "qde", "--robust"], ["--method", "shift"],
                ["--method", "los-affine", "--rpc"]],
     "rpc-fit": [["--heights", "100", "0"], ["--heights", "nan", "1"],

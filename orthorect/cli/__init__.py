@@ -7,6 +7,7 @@ import click
 
 from ..errors import OrthorectError
 from .batch import batch
+from .bench import bench
 from .compare import compare
 from .import_ import import_
 from .info import info
@@ -79,5 +80,6 @@ def main() -> None:
 
 for _name, _cmd in [("simulate", simulate), ("info", info), ("locate", locate),
                     ("ortho", ortho), ("compare", compare), ("refine", refine),
-                    ("rpc-fit", rpc_fit), ("import", import_), ("batch", batch)]:
+                    ("rpc-fit", rpc_fit), ("import", import_), ("batch", batch),
+                    ("bench", bench)]:
     main.add_command(_cmd, _name)
