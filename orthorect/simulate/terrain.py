@@ -55,13 +55,16 @@ def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
     fields = _fbm(rng, ny, nx, 2.0)
     detail = _fbm(rng, ny, nx, 1.0)
     img = 480 + 140 * fields + 40 * detail
-    # roads: a few straight bright lines
-    yy, xx = np.mgrid[0:ny, 0:nx].astype(np.float64)
-    for _ in range(6):
-        ang = rng.uniform(0, np.pi)
-        off = rng.uniform(-0.4, 0.4) * min(nx, ny)
-        d = np.abs(np.cos(ang) * (xx - nx / 2) + np.sin(ang) * (yy - ny / 2) - off)
-        img = np.where(d < 2.0, 850.0, img)
+    # roads: a few straight bright lines, drawn by blocks of rows (the same values as on
+    # full-size coordinate grids, a fraction of the memory)
+    xx = np.arange(nx, dtype=np.float64)[None, :]
+    roads = [(rng.uniform(0, np.pi), rng.uniform(-0.4, 0.4) * min(nx, ny)) for _ in range(6)]
+    for r0 in range(0, ny, 1024):
+        yy = np.arange(r0, min(r0 + 1024, ny), dtype=np.float64)[:, None]
+        part = img[r0:r0 + yy.shape[0]]
+        for ang, off in roads:
+            d = np.abs(np.cos(ang) * (xx - nx / 2) + np.sin(ang) * (yy - ny / 2) - off)
+            part[d < 2.0] = 850.0
     # buildings: dark and bright rectangles
     for _ in range(max(10, nx * ny // 20000)):
         cy, cx = rng.integers(0, ny), rng.integers(0, nx)
@@ -70,6 +73,9 @@ def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
     # band-limit like the optics do (the grid is at GSD/2): the image samples it without aliasing
     k = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)  # the optics PSF: sigma 0.6 GSD
     k /= k.sum()
-    img = np.apply_along_axis(lambda r: np.convolve(r, k, mode="same"), 1, img)
-    img = np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, img)
-    return np.clip(img, 0, 1023).astype(np.float32)
+    # (row by row, then column by column, in place: np.convolve of each line as before)
+    for r in range(ny):
+        img[r] = np.convolve(img[r], k, mode="same")
+    for c in range(nx):
+        img[:, c] = np.convolve(img[:, c], k, mode="same")
+    return np.clip(img, 0, 1023, out=img).astype(np.float32)
