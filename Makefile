@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEMO   := demo-out
 
-.PHONY: demo test lint clean
+.PHONY: demo test lint clean mutation
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
@@ -31,6 +31,15 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check orthorect tests bench
+
+# Mutation score of model/, engine/, rpc/, refine/ and the grid planner (not part of `make test`:
+# ~15-25 min on 2 cores): a sample of each package's mutants against its fast test selection,
+# in a scratch copy; the table and the survivors' diffs in mutation-out/ (docs/mutation.md).
+MUTATION_ARGS ?= --sample 30
+mutation: $(STAMP)
+	mkdir -p mutation-out
+	nice -n 19 $(BIN)/python bench/mutation.py $(MUTATION_ARGS) --show \
+		--out mutation-out/results.json | tee mutation-out/report.txt
 
 clean:
 	rm -rf $(VENV) $(DEMO) .pytest_cache
