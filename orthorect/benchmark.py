@@ -13,7 +13,7 @@ on the same output grid: ``gdalwarp -rpc -to RPC_DEM=... -multi -wo NUM_THREADS=
 default 0.125 px approximation, as a user runs it) and OTB's ``otbcli_OrthoRectification``
 (its own defaults). Every tool runs as a separate process, as a user starts it (start-up
 included), ``--repeat`` times alternated; the table gives the best time, output Mpx/s, the ratio
-of each peer's time to orthorect's on that job, the process's peak RSS (``wait4``), and the
+of each peer's time to orthorect's on that job, the process's peak RSS (its VmHWM), and the
 agreement of the peer's output with orthorect's: valid pixels within 2 % and mean |difference|
 <= 5 % of the image's standard deviation (the criteria of issue 11). An ``I/O floor`` row reads
 the source and writes an output of the same grid and creation options with no computation.
@@ -155,20 +155,52 @@ def commands(scene: Scene, job: str, tool: str, out: Path, peers: dict[str, str]
     raise ValueError(f"unknown tool {tool!r}")
 
 
+def _hwm_mb(pid: int) -> float | None:
+    """Peak RSS so far (VmHWM, MB) of a live process, Linux; None elsewhere or once gone."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
 def timed(cmd: list[str]) -> tuple[float, float]:
-    """Run ``cmd``; (wall seconds, peak RSS in MB of that process)."""
+    """Run ``cmd``; (wall seconds, peak RSS in MB of that process).
+
+    The peak is the child's own VmHWM, polled every 20 ms (Linux): ``wait4``'s ``ru_maxrss``
+    also counts the pages of this (parent) process the child had before its ``exec``, which
+    made the peak follow the benchmark's own size, not the tool's (seen: 1104 MB reported for
+    a 170 MB run). Elsewhere ``ru_maxrss`` it is."""
     env = dict(os.environ, OTB_LOGGER_LEVEL="WARNING")
     t0 = time.perf_counter()
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
-    _, status, usage = os.wait4(p.pid, 0)
+    # stderr is drained by a thread: a chatty tool must not block on a full pipe
+    import threading
+
+    err_parts: list[bytes] = []
+    drain = threading.Thread(target=lambda: err_parts.append(p.stderr.read()), daemon=True)
+    drain.start()
+    peak = 0.0
+    while True:
+        pid, status, usage = os.wait4(p.pid, os.WNOHANG)
+        if pid:
+            break
+        hwm = _hwm_mb(p.pid)
+        peak = max(peak, hwm or 0.0)
+        time.sleep(0.02)
     seconds = time.perf_counter() - t0
+    drain.join()
+    p.stderr.close()
     p.returncode = os.waitstatus_to_exitcode(status)
-    err = p.stderr.read().decode(errors="replace") if p.stderr else ""
-    if p.stderr:
-        p.stderr.close()
+    if not peak:
+        peak = usage.ru_maxrss / 1024.0
     if p.returncode != 0:
+        err = b"".join(err_parts).decode(errors="replace")
         raise RuntimeError(f"{Path(cmd[0]).name} failed ({p.returncode}): {err.strip()[-400:]}")
-    return seconds, usage.ru_maxrss / 1024.0
+    return seconds, peak
 
 
 def agreement(ours: Path, theirs: Path, rows: int = 1024) -> dict:

@@ -32,7 +32,9 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
     final = out
     # GDAL's block cache defaults to 5 % of the RAM and holds written blocks until it is full:
     # bound it so that memory follows the tile size, not the scene size
-    with atomic_path(out) as tmp, rasterio.Env(GDAL_CACHEMAX=opts.gdal_cache_mb):
+    # (rasterio's GDAL_CACHEMAX is in bytes: 256 there was a 256-byte cache, which re-decoded
+    # every source block for each tile window touching it: ~12 % more CPU on a 54 Mpx job)
+    with atomic_path(out) as tmp, rasterio.Env(GDAL_CACHEMAX=int(opts.gdal_cache_mb) << 20):
         with _create(tmp, out, plan, opts) as dst, cf.ThreadPoolExecutor(1) as writer:
             writes = []
             try:
