@@ -28,6 +28,14 @@ from orthorect.engine.device import get_engine
 from orthorect.open_model import open_model
 from orthorect.ortho import OrthoOptions, orthorectify
 d, mode, out = sys.argv[1], sys.argv[2], sys.argv[3]
+def hwm_mb():
+    # this process's own peak (VmHWM); ru_maxrss would also count the parent's pages the
+    # child had before its exec (this benchmark's parent holds the simulated scene)
+    try:
+        with open("/proc/self/status") as fh:
+            return next(int(x.split()[1]) / 1024 for x in fh if x.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 eng = get_engine()
 eng.timings = {}
 rep = orthorectify(f"{d}/image.tif", open_model(f"{d}/truth.json"), f"{d}/dem.tif", out,
@@ -39,7 +47,7 @@ print(json.dumps({"mode": mode, "seconds": rep["seconds"], "mpx_per_s": rep["mpx
                   "kernels": eng.timings, "output_px": npx, "tiles": rep["tiles"],
                   "grid_error_max_px": rep["grid_error_max_px"],
                   "grid_error_rms_px": rep["grid_error_rms_px"],
-                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "peak_rss_mb": hwm_mb(),
                   "device": rep["device"]}))
 """
 
