@@ -3,6 +3,18 @@
 Image coordinates are 0-based with integer values at pixel centres; lon/lat in degrees; heights
 metres above the WGS84 ellipsoid, or orthometric when a geoid grid is given. ``role`` is
 ``control`` (the default) or ``check``. Every bad row is reported by its id, all at once.
+
+Also read, into the same rows and checks:
+
+- GeoJSON (RFC 7946): a FeatureCollection of Point features whose coordinates are lon, lat,
+  height and whose properties give the image position, either ``line`` and ``sample`` (ours)
+  or ``ji`` = ``[column, row]`` (Orthority's GCP format, whose pixel coordinates have their
+  origin on the centre of the top-left pixel: ours); ``id`` and ``role`` optional;
+- the GCPs of a raster, as GDAL reads them (GeoTIFF tags, NITF, .aux.xml: ``rasterio``'s
+  ``dataset.gcps``), GDAL's pixel/line being 0 at the top-left pixel's corner: line =
+  GCPLine - 0.5, sample = GCPPixel - 0.5; transformed to lon/lat/height from the GCPs' CRS.
+  (The QuickBird sample of ../shared/data carries the same numbers in its GeoJSON ``ji`` and
+  in its GDAL GCPs: one of the two is half a pixel off its own convention.)
 """
 
 from __future__ import annotations
@@ -73,21 +85,31 @@ def read_gcps(path: str | os.PathLike, lines: int | None = None, samples: int | 
     """Read and validate a GCP CSV. ``lines``/``samples``: the image size, to reject points
     outside it. ``geoid``: an :class:`orthorect.dem.Grid` of undulations (heights orthometric)."""
     path = Path(path)
+    if _is_raster(path):
+        return _checked(_gdal_rows(path), list(COLUMNS), path, lines, samples, geoid)
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise GcpError(f"{path}: cannot read: {exc}") from None
     if text.lstrip().startswith(("{", "[")):
-        raise GcpError(f"{path}: a JSON document (GeoJSON?), not a GCP CSV: expected a header "
-                       f"{','.join(COLUMNS)}[,role] and one row per point")
-    try:
-        reader = csv.DictReader(line for line in text.splitlines() if line.strip())
-        rows = list(reader)
-    except csv.Error as exc:  # a NUL byte, a field beyond csv's size limit
-        raise GcpError(f"{path}: not a CSV file: {exc}") from None
-    if not rows:
-        raise GcpError(f"{path}: no GCP rows (expected a header {','.join(COLUMNS)}[,role])")
-    header = [h.strip() for h in reader.fieldnames]
+        rows = _geojson_rows(text, path)
+        header = list(COLUMNS) + ["role"]
+    else:
+        try:
+            reader = csv.DictReader(line for line in text.splitlines() if line.strip())
+            rows = list(reader)
+        except csv.Error as exc:  # a NUL byte, a field beyond csv's size limit
+            raise GcpError(f"{path}: not a CSV file: {exc}") from None
+        if not rows:
+            raise GcpError(f"{path}: no GCP rows (expected a header {','.join(COLUMNS)}"
+                           "[,role])")
+        header = [h.strip() for h in reader.fieldnames]
+    return _checked(rows, header, path, lines, samples, geoid)
+
+
+def _checked(rows: list[dict], header: list[str], path: Path, lines: int | None,
+             samples: int | None, geoid) -> GcpSet:
+    """The rows (strings by column) validated into a :class:`GcpSet` (every problem named)."""
     missing = [c for c in COLUMNS if c not in header]
     if missing:
         raise GcpError(f"{path}: missing column(s) {', '.join(missing)} (header: "
@@ -151,6 +173,82 @@ def read_gcps(path: str | os.PathLike, lines: int | None = None, samples: int | 
         h = h + n
     return GcpSet(np.asarray(ids), np.asarray(vals["line"]), np.asarray(vals["sample"]), lon,
                   lat, h, np.asarray(roles), str(path))
+
+
+def _is_raster(path: Path) -> bool:
+    """A file GDAL reads as a raster (TIFF, NITF, JPEG 2000 ... by their magic bytes)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(8)
+    except OSError:
+        return False
+    return head[:4] in (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+", b"NITF", b"NSIF") or (
+        head[:4] == b"\x00\x00\x00\x0c")
+
+
+def _num(v: object) -> str:
+    return repr(float(v)) if isinstance(v, int | float) and not isinstance(v, bool) else str(v)
+
+
+def _geojson_rows(text: str, path: Path) -> list[dict]:
+    """Rows of a GeoJSON FeatureCollection of GCP points (see the module docstring)."""
+    import json
+
+    try:
+        doc = json.loads(text)
+    except ValueError as exc:
+        raise GcpError(f"{path}: not JSON: {exc}") from None
+    feats = doc.get("features") if isinstance(doc, dict) else None
+    if not isinstance(feats, list) or doc.get("type") != "FeatureCollection":
+        raise GcpError(f"{path}: a JSON document but not a GeoJSON FeatureCollection of GCP "
+                       "points (nor a GCP CSV with the header "
+                       f"{','.join(COLUMNS)}[,role])")
+    if not feats:
+        raise GcpError(f"{path}: a GeoJSON FeatureCollection without features (no GCPs)")
+    rows = []
+    for k, f in enumerate(feats, start=1):
+        props = f.get("properties") if isinstance(f, dict) else None
+        geom = f.get("geometry") if isinstance(f, dict) else None
+        props = props if isinstance(props, dict) else {}
+        geom = geom if isinstance(geom, dict) else {}
+        fid = f.get("id") if isinstance(f, dict) else None
+        gid = str(props.get("id") or fid or f"<point {k}>")
+        c = geom.get("coordinates") if geom.get("type") == "Point" else None
+        if not (isinstance(c, list) and len(c) == 3):  # named by the checks: not numbers
+            c = ["<not a Point of lon, lat, height>"] * 3
+        if "ji" in props and isinstance(props["ji"], list) and len(props["ji"]) == 2:
+            sample, line = props["ji"]
+        else:
+            line, sample = props.get("line", ""), props.get("sample", "")
+        rows.append({"id": gid, "lon": _num(c[0]), "lat": _num(c[1]), "height": _num(c[2]),
+                     "line": _num(line), "sample": _num(sample),
+                     "role": str(props.get("role") or "control")})
+    return rows
+
+
+def _gdal_rows(path: Path) -> list[dict]:
+    """Rows of the GCPs GDAL reads in a raster (see the module docstring)."""
+    import rasterio
+    import rasterio.errors
+    from pyproj import CRS, Transformer
+
+    try:
+        with rasterio.open(path) as ds:
+            gcps, crs = ds.gcps
+    except rasterio.errors.RasterioIOError as exc:
+        raise GcpError(f"{path}: not a raster GDAL can read ({exc})") from None
+    if not gcps:
+        raise GcpError(f"{path}: a raster without GCPs (GDAL finds none); give a GCP CSV or "
+                       "GeoJSON")
+    x = np.array([g.x for g in gcps], dtype=float)
+    y = np.array([g.y for g in gcps], dtype=float)
+    z = np.array([g.z or 0.0 for g in gcps], dtype=float)
+    src = CRS.from_user_input(crs.to_wkt()) if crs else CRS.from_epsg(4326)
+    if not src.equals(CRS.from_epsg(4326), ignore_axis_order=True):
+        x, y, z = Transformer.from_crs(src, "EPSG:4979", always_xy=True).transform(x, y, z)
+    return [{"id": str(g.id or f"gcp{i + 1}"), "line": _num(g.row - 0.5),
+             "sample": _num(g.col - 0.5), "lon": _num(x[i]), "lat": _num(y[i]),
+             "height": _num(z[i]), "role": "control"} for i, g in enumerate(gcps)]
 
 
 def write_gcps(path: str | os.PathLike, g: GcpSet) -> None:

@@ -86,7 +86,9 @@ def _bbox(geom: dict) -> list[float]:
     return [min(lon), min(lat), max(lon), max(lat)]
 
 
-def _parse_time(text: str) -> dt.datetime | None:
+def parse_time(text: str) -> dt.datetime | None:
+    """An ISO-8601 time (``Z`` or an offset; UTC when none) or GDAL's ``YYYY:MM:DD HH:MM:SS``;
+    None when it is neither."""
     try:
         t = dt.datetime.fromisoformat(str(text).strip().replace("Z", "+00:00"))
     except ValueError:
@@ -102,14 +104,14 @@ def scene_times(model, image: str | None = None, given: str | None = None
     """``(datetime, start, end, source)`` of the scene (see the module docstring); ``source``
     names where the time came from."""
     if given:
-        t = _parse_time(given)
+        t = parse_time(given)
         if t is None:
             from .errors import UsageError
 
             raise UsageError(f"--datetime {given!r}: not an ISO-8601 time")
         return t, None, None, "--datetime"
     d = model.describe()
-    epoch = _parse_time(d["epoch"]) if d.get("epoch") else None
+    epoch = parse_time(d["epoch"]) if d.get("epoch") else None
     if epoch is not None and d.get("time_first_line") is not None:
         a = epoch + dt.timedelta(seconds=float(d["time_first_line"]))
         b = epoch + dt.timedelta(seconds=float(d["time_last_line"]))
@@ -121,7 +123,7 @@ def scene_times(model, image: str | None = None, given: str | None = None
         with rasterio.open(image) as ds:
             tags = {**ds.tags(), **ds.tags(ns="IMAGERY")}
         for key in ("ACQUISITIONDATETIME", "TIFFTAG_DATETIME"):
-            t = _parse_time(tags[key]) if tags.get(key) else None
+            t = parse_time(tags[key]) if tags.get(key) else None
             if t is not None:
                 return t, None, None, f"image {key}"
     now = dt.datetime.now(dt.UTC)

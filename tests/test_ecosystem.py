@@ -173,7 +173,9 @@ def test_version_devices_verbosity_threads(scene):
     assert sum(r["chosen"] for r in rows) == 1 and all("compute_units" in r for r in rows)
     assert _run("ortho", "-h").output.startswith("Usage:")
     res = _ortho(scene, scene / "sim" / "image.tif", scene / "v.tif", "-v", "--tr", 5, 5)
-    assert "grid" in res.output
+    assert "1 tiles of 512 px" in res.output and "tile at row" not in res.output
+    res = _ortho(scene, scene / "sim" / "image.tif", scene / "v.tif", "-vv", "--tr", 5, 5)
+    assert "tile at row 0 col 0" in res.output  # -vv: debug, per tile
     res = _ortho(scene, scene / "sim" / "image.tif", scene / "q.tif", "-q", "-ot", "Byte")
     assert res.output == ""  # -q: not even the clipping warning
     # --threads: PoCL's compute units in a fresh process (PoCL reads it once per process)
@@ -392,3 +394,85 @@ def test_batch_report_footprint_map(scene, tmp_path):
     rep = json.loads((tmp_path / "out" / "batch-report.json").read_text())
     with rasterio.open(tmp_path / "out" / "a.tif") as ds:
         assert rep["jobs"][0]["bounds"] == pytest.approx(list(ds.bounds))
+
+
+def test_utm_zone_with_the_norway_and_svalbard_exceptions():
+    import math
+
+    from orthorect.errors import UsageError
+    from orthorect.utm import utm_crs, utm_zone
+
+    # the UTM/MGRS definition written out here (DMA TM 8358.1 sec. 2-6), independently
+    def truth(lon, lat):
+        zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
+        if 56 <= lat < 64 and 3 <= lon < 12:
+            zone = 32
+        if 72 <= lat < 84:
+            for a, b, z in ((0, 9, 31), (9, 21, 33), (21, 33, 35), (33, 42, 37)):
+                if a <= lon < b:
+                    zone = z
+        return zone, lat >= 0
+
+    rng = np.random.default_rng(5)
+    # (pyproj's query takes ~0.17 s a point: a few random points, then the edge cases)
+    pts = np.column_stack([rng.uniform(-180, 180, 8), rng.uniform(-80, 84, 8)])
+    pts = np.vstack([pts, [[4.5, 60.5], [2.9, 60], [11.9, 63.9], [10, 78], [8.9, 75],
+                           [21.0, 80], [41.9, 83], [6.0, 45], [0.0, 0.0], [3, -1e-9],
+                           [179.999, 10], [-180, 10], [5.2, 44.2]]])
+    for lon, lat in pts:
+        assert utm_zone(lon, lat) == truth(lon, lat), (lon, lat)
+    assert utm_crs(4.5, 60.5).to_epsg() == 32632 and utm_crs(10, 78).to_epsg() == 32633
+    assert utm_crs(24.4, -33.65).to_epsg() == 32735
+    with pytest.raises(UsageError, match="beyond UTM"):
+        utm_zone(10, 85)
+
+
+def test_gcps_from_geojson_and_gdal(tmp_path):
+    from rasterio.control import GroundControlPoint
+    from rasterio.crs import CRS
+
+    from orthorect.gcps import GcpError, read_gcps
+
+    pts = [("a", 10.25, 20.5, 5.19, 44.21, 503.5, "control"),
+           ("b", 300.0, 410.75, 5.25, 44.15, 1250.0, "check")]
+    csv_path = tmp_path / "g.csv"
+    csv_path.write_text("id,line,sample,lon,lat,height,role\n" + "".join(
+        f"{i},{ln},{sm},{lo},{la},{h},{r}\n" for i, ln, sm, lo, la, h, r in pts))
+    ref = read_gcps(csv_path)
+
+    def feature(i, ln, sm, lo, la, h, r, ji):
+        props = {"id": i, "role": r, **({"ji": [sm, ln]} if ji else {"line": ln,
+                                                                     "sample": sm})}
+        return {"type": "Feature", "properties": props,
+                "geometry": {"type": "Point", "coordinates": [lo, la, h]}}
+
+    for ji in (False, True):
+        gj = tmp_path / f"g{ji}.geojson"
+        gj.write_text(json.dumps({"type": "FeatureCollection",
+                                  "features": [feature(*p, ji) for p in pts]}))
+        g = read_gcps(gj, lines=500, samples=500)
+        for k in ("line", "sample", "lon", "lat", "height"):
+            assert np.array_equal(getattr(g, k), getattr(ref, k)), (ji, k)
+        assert list(g.ids) == ["a", "b"] and list(g.role) == ["control", "check"]
+    # a raster's GDAL GCPs (corner-based pixel/line, here in UTM 31N with heights)
+    from pyproj import Transformer
+
+    x, y = Transformer.from_crs(4326, 32631, always_xy=True).transform(
+        [p[3] for p in pts], [p[4] for p in pts])
+    gcps = [GroundControlPoint(row=p[1] + 0.5, col=p[2] + 0.5, x=x[i], y=y[i], z=p[5],
+                               id=p[0]) for i, p in enumerate(pts)]
+    tif = tmp_path / "img.tif"
+    with rasterio.open(tif, "w", driver="GTiff", width=500, height=500, count=1,
+                       dtype="uint8", gcps=gcps, crs=CRS.from_epsg(32631)) as ds:
+        ds.write(np.zeros((1, 500, 500), np.uint8))
+    g = read_gcps(tif, lines=500, samples=500)
+    assert np.allclose(g.line, ref.line, atol=1e-9) and np.allclose(g.sample, ref.sample,
+                                                                    atol=1e-9)
+    assert np.allclose(g.lon, ref.lon, atol=1e-9) and np.allclose(g.lat, ref.lat, atol=1e-9)
+    assert np.allclose(g.height, ref.height, atol=1e-6)  # (GeoTIFF tie points have no ids)
+    bad = tmp_path / "bad.geojson"
+    bad.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"id": "p"}, "geometry": {"type": "LineString",
+                                                                    "coordinates": []}}]}))
+    with pytest.raises(GcpError, match="p: lon is not a number"):
+        read_gcps(bad)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..refine.methods import METHODS, methods_for, robust_refused
-from .options import check_paths, overwrite_option
+from .options import InputFile, check_paths, overwrite_option
 
 REFINE_METHODS = list(METHODS)
 RPC_METHODS = methods_for("rpc")
@@ -25,9 +25,10 @@ def _save_rpc(rpc, out: str) -> None:
 
 
 @click.command()
-@click.argument("model", type=click.Path(exists=True, dir_okay=False))
-@click.option("--gcps", "gcps_path", required=True, type=click.Path(exists=True, dir_okay=False),
-              help="GCP CSV: id,line,sample,lon,lat,height[,role].")
+@click.argument("model", type=InputFile())
+@click.option("--gcps", "gcps_path", required=True, type=InputFile(),
+              help="GCPs: a CSV id,line,sample,lon,lat,height[,role], GeoJSON points (line/"
+                   "sample or Orthority's ji properties), or a raster with GDAL GCPs.")
 @click.option("--method", default="los-affine", show_default=True,
               type=click.Choice(REFINE_METHODS))
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
@@ -35,8 +36,8 @@ def _save_rpc(rpc, out: str) -> None:
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Accuracy report (JSON; a Markdown twin is written beside it).")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
-              help="Residual vectors after refinement (PNG).")
-@click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="Image residual vectors before and after refinement, with a 1 px key (PNG).")
+@click.option("--geoid", type=InputFile(), default=None,
               help="GCP heights are orthometric: convert them with this geoid grid.")
 @click.option("--robust", is_flag=True, help="Reject outliers (RANSAC) and name them.")
 @click.option("--rpc", "use_rpc", is_flag=True,
@@ -45,12 +46,14 @@ def _save_rpc(rpc, out: str) -> None:
 @overwrite_option
 def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc,
            overwrite) -> None:
-    """Refine MODEL from ground control points (seed 000 LOS correction, seed 001 QDE,
-    Grodecki & Dial RPC bias compensation)."""
+    """Refine MODEL from ground control points: the line-of-sight correction of Yan, Jiang &
+    Wang (2013; los-affine, los-shift), the quaternion-differential-equation exterior
+    orientation of Gong, Jiang, Jiang et al. (2012; qde and its baselines), Grodecki & Dial's
+    RPC bias compensation (--rpc; shift, affine)."""
     from ..dem import Grid
     from ..gcps import read_gcps
     from ..open_model import open_model
-    from ..refine.report import residual_plot
+    from ..plots import residual_panels
     from ..refine.run import run_refine, write_report
     from ..scene import save
 
@@ -58,7 +61,7 @@ def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc,
         if not (use_rpc and method in RPC_METHODS):
             raise click.UsageError("RPC bias compensation is --rpc with --method "
                                    + "|".join(RPC_METHODS))
-    elif robust and not METHODS[method].robust:
+    if robust and not METHODS[method].robust:
         from ..errors import UsageError
 
         raise UsageError(robust_refused(method))
@@ -73,9 +76,13 @@ def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc,
         _save_rpc(fixed, out)
         if report:
             write_report(rep, report)
-        click.echo(f"RPC {method}: check points ({rep['check']['n']}) image RMSE "
-                   f"{rep['check_before_px']:.3f} px -> {rep['check_after_px']:.3f} px; control "
-                   f"{rep['control']['n']} -> {out}")
+        if plot:
+            residual_panels(plot, rpc, fixed, g, f"RPC {method}: image residuals")
+        check = (f"check points ({rep['check']['n']}) image RMSE {rep['check_before_px']:.3f} "
+                 f"px -> {rep['check_after_px']:.3f} px" if rep["check"]["n"] else
+                 "no check points (role=check) to measure it")
+        click.echo(f"RPC {method}: {check}; control {rep['control']['n']}, image RMSE "
+                   f"{rep['control']['rmse_px']:.3f} px -> {out}")
         return
 
     scene_model = open_model(model=model)
@@ -85,7 +92,7 @@ def refine(model, gcps_path, method, out, report, plot, geoid, robust, use_rpc,
     if report:
         write_report(rep, report)
     if plot:
-        residual_plot(plot, refined, g, f"{method}: residuals after refinement")
+        residual_panels(plot, scene_model, refined, g, f"{method}: image residuals")
     b, a = rep["before"]["check"], rep["after"]["check"]
     if b.get("n"):
         click.echo(f"{method}: check points ({b['n']}) planimetric RMSE "

@@ -28,10 +28,12 @@ class PlanError(UsageError):
 
 
 def parse_crs(text: str, lon: float, lat: float) -> CRS:
-    """``utm`` (zone of lon/lat), or anything pyproj understands (EPSG:32631, WKT, PROJ)."""
+    """``utm`` (the zone of lon/lat, Norway and Svalbard exceptions included:
+    :func:`orthorect.utm.utm_crs`), or anything pyproj understands (EPSG:32631, WKT, PROJ)."""
     if text.lower() == "utm":
-        zone = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1
-        return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
+        from ..utm import utm_crs
+
+        return utm_crs(lon, lat)
     try:
         return CRS.from_user_input(text)
     except CRSError as exc:

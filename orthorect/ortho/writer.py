@@ -4,7 +4,9 @@ complete; the run report."""
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import json
+import logging
 import os
 import time
 from dataclasses import asdict
@@ -15,10 +17,12 @@ import rasterio
 import rasterio.errors
 from rasterio.windows import Window
 
-from ..io.raster import atomic_path
+from ..io.raster import atomic_path, gdal_warnings
 from .options import OptionError, OrthoError, OrthoOptions
 from .plan import OutputPlan
 from .tiles import TileReport
+
+log = logging.getLogger("orthorect.ortho")
 
 
 def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, blocks,
@@ -29,19 +33,70 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
     t_start = time.perf_counter() if t_start is None else t_start
     reports: list[TileReport] = []
     out = Path(out)
+    p = plan.profile
+    log.info("%s: %d x %d px at %g (%s), %d tiles of %d px, %d band(s) %s, %s mode, %s "
+             "resampling, on %s", out, plan.width, plan.height, plan.res, plan.crs,
+             len(plan.tiles), opts.tile, p["count"], p["dtype"], opts.mode, opts.resampling,
+             plan.meta.get("device"))
+    log.debug("options %s; GeoTIFF profile %s", opts, {k: v for k, v in plan.profile.items()
+                                                        if k not in ("crs", "transform")})
     final = out
     # GDAL's block cache defaults to 5 % of the RAM and holds written blocks until it is full:
     # bound it so that memory follows the tile size, not the scene size
+    with contextlib.ExitStack() as outer:
+        # --occlusion-mask: its own temporary, renamed after the ortho's (ortho/occlusion.py)
+        mtmp = (outer.enter_context(atomic_path(opts.occlusion_mask))
+                if opts.occlusion_mask else None)
+        summary = _write(plan, out, tmp_out=outer.enter_context(atomic_path(out)), opts=opts,
+                         blocks=blocks, reports=reports, mtmp=mtmp)
+    elapsed = time.perf_counter() - t_start
+    npx = plan.width * plan.height
+    return {
+        "output": str(final), "crs": plan.crs, "res": plan.res, "width": plan.width,
+        "height": plan.height, "bounds": list(plan.bounds),
+        "tiles": len(plan.tiles), "seconds": elapsed, "mpx_per_s": npx / elapsed / 1e6,
+        **summary, **({"occlusion_mask": str(opts.occlusion_mask)} if mtmp else {}),
+        "tile_reports": [asdict(r) for r in reports],
+    }
+
+
+def _write_tile(dst, mdst, block, rep, window: Window) -> None:
+    """One tile into the output (and its occlusion mask into ``mdst`` and the dataset mask);
+    the masks leave the report once written (memory follows the tile, not the scene)."""
+    dst.write(block, window=window)
+    dm = rep.__dict__.pop("dataset_mask", None)
+    if dm is not None:
+        dst.write_mask(dm, window=window)
+    m = rep.__dict__.pop("occlusion", None)
+    if mdst is not None and m is not None:
+        mdst.write(m[None], window=window)
+
+
+def _write(plan: OutputPlan, out: Path, tmp_out: Path, opts: OrthoOptions, blocks,
+           reports: list, mtmp: Path | None) -> dict:
+    """The tiles into ``tmp_out`` (and the occlusion mask into ``mtmp``); the summary."""
+    from .occlusion import mask_profile
+
+    tmp = tmp_out
+    final = out
     # (rasterio's GDAL_CACHEMAX is in bytes: 256 there was a 256-byte cache, which re-decoded
     # every source block for each tile window touching it: ~12 % more CPU on a 54 Mpx job)
-    with atomic_path(out) as tmp, rasterio.Env(GDAL_CACHEMAX=int(opts.gdal_cache_mb) << 20):
-        with _create(tmp, out, plan, opts) as dst, cf.ThreadPoolExecutor(1) as writer:
+    with rasterio.Env(GDAL_CACHEMAX=int(opts.gdal_cache_mb) << 20):
+        with contextlib.ExitStack() as files:
+            dst = files.enter_context(_create(tmp, out, plan, opts))
+            mdst = (files.enter_context(rasterio.open(mtmp, "w", **mask_profile(plan)))
+                    if mtmp is not None else None)
+            writer = files.enter_context(cf.ThreadPoolExecutor(1))
+            _describe(dst, plan)
             writes = []
             try:
                 for (r0, c0, hh, ww), block, rep in blocks:
+                    log.debug("tile at row %d col %d (%d x %d): grid step %s, %s height "
+                              "levels, error max %s px", r0, c0, ww, hh, rep.grid_step,
+                              rep.levels, rep.err_max_px)
                     reports.append(rep)
-                    writes.append(writer.submit(dst.write, block,
-                                                window=Window(c0, r0, ww, hh)))
+                    writes.append(writer.submit(_write_tile, dst, mdst, block, rep,
+                                                Window(c0, r0, ww, hh)))
                     if len(writes) > 4:  # the writer keeps up; bound what waits for it
                         writes.pop(0).result()
             finally:  # a failed write: stop the producer now
@@ -55,36 +110,59 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
             summary = _summary(reports, opts, plan.meta)
             dst.update_tags(ORTHORECT=json.dumps(summary),
                             ORTHORECT_GRID_ERROR_MAX_PX=str(summary["grid_error_max_px"]))
+            if "hidden_fraction" in summary:  # true ortho: the hidden share, on both files
+                tags = {"ORTHORECT_HIDDEN_FRACTION": f"{summary['hidden_fraction']:.6f}"}
+                dst.update_tags(**tags)
+                if mdst is not None:
+                    mdst.update_tags(**tags, ORTHORECT_MASK_VALUES="0 visible, 1 hidden, "
+                                     "255 outside the image or without DEM height",
+                                     ORTHORECT_OUTPUT=str(final))
         if opts.cog:
             _to_cog(tmp, opts)
-    elapsed = time.perf_counter() - t_start
-    npx = plan.width * plan.height
-    return {
-        "output": str(final), "crs": plan.crs, "res": plan.res, "width": plan.width,
-        "height": plan.height, "bounds": list(plan.bounds),
-        "tiles": len(plan.tiles), "seconds": elapsed, "mpx_per_s": npx / elapsed / 1e6,
-        **summary,
-        "tile_reports": [asdict(r) for r in reports],
-    }
+    return summary
 
 
 def _create(tmp: Path, out: Path, plan: OutputPlan, opts: OrthoOptions):
     """The output dataset opened for writing; GDAL's refusal of a creation option is an error
     naming the option and the user's path (before any tile is computed)."""
     try:
-        return rasterio.open(tmp, "w", **plan.profile)
+        with gdal_warnings(f"--out {out}"):
+            return rasterio.open(tmp, "w", **plan.profile)
     except (rasterio.errors.RasterioError, ValueError) as exc:
         co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
         raise OptionError(f"--out {out}: GDAL cannot create it with these options"
                          f"{' (' + co + ')' if co else ''}: {exc}") from None
 
 
+def _describe(dst, plan: OutputPlan) -> None:
+    """The image's colour interpretation and band descriptions on the output's bands."""
+    from rasterio.enums import ColorInterp
+
+    if plan.colorinterp:
+        dst.colorinterp = [ColorInterp[c] for c in plan.colorinterp]
+    for i, d in enumerate(plan.descriptions or [], start=1):
+        if d:
+            dst.set_band_description(i, d)
+
+
+def cog_options(opts: OrthoOptions) -> dict:
+    """The COG driver's creation options: ``--co`` items, ``BLOCKSIZE`` from ``--tile``
+    unless ``--co BLOCKSIZE`` is given (a multiple of 16 px: checked by
+    :func:`~.plan.plan_output`)."""
+    co = dict(opts.creation_options.items())
+    co.setdefault("BLOCKSIZE", str(opts.tile))
+    return co
+
+
 def _summary(reports: list[TileReport], opts: OrthoOptions, meta: dict) -> dict:
     """The grid error over all tiles and the provenance: the file's ORTHORECT tag."""
     errs = [r.err_max_px for r in reports if r.err_max_px is not None]
     rms = [r.err_rms_px for r in reports if r.err_rms_px is not None]
+    from .occlusion import summary as occlusion_summary
+
     return {
-        "mode": opts.mode, "resampling": opts.resampling,
+        "mode": opts.mode, "resampling": opts.resampling, "occlusion": opts.occlusion,
+        **occlusion_summary(reports),
         "tolerance_px": opts.tolerance if opts.mode == "grid" else None,
         "grid_error_max_px": max(errs) if errs else None,
         "grid_error_rms_px": float(np.sqrt(np.mean(np.square(rms)))) if rms else None,
@@ -98,7 +176,8 @@ def _to_cog(tmp: Path, opts: OrthoOptions) -> None:
 
     cog_tmp = tmp.with_name(tmp.name + ".cog")
     try:
-        rio_copy(tmp, cog_tmp, driver="COG", **dict(opts.creation_options.items()))
+        with gdal_warnings("--cog"):
+            rio_copy(tmp, cog_tmp, driver="COG", **cog_options(opts))
         os.replace(cog_tmp, tmp)
     finally:
         if cog_tmp.exists():

@@ -212,8 +212,8 @@ CONVENTIONS = (
     "attitude slerped, WGS84 = ITRF ephemeris by 8-point Lagrange, IERS Earth orientation",
     "line of sight (tan Fy, tan Fx, 1) with camera +z to the ground: R_body<-cam = M_NAD * "
     "Ry(pi), psi_x = Fx, psi_y = Fy -- settled by the provider's RPC (zy3_rpc.txt, 0.003 px)",
-    "NAD.txt roll/pitch/yaw as R = Rx(roll) Ry(pitch) Rz(yaw) with seed 000 eq. 4's signs -- "
-    "unverified by data: the real product's angles are all zero",
+    "NAD.txt roll/pitch/yaw as R = Rx(roll) Ry(pitch) Rz(yaw) with the signs of Yan, Jiang & "
+    "Wang (2013) eq. 4 -- unverified by data: the real product's angles are all zero",
     "pixel origin: line i = imaging-time row i, sample j = .cbr detector j (the format note), "
     "0-based pixel centres, no shift (mean RPC residual < 0.002 px)",
 )

@@ -123,7 +123,7 @@ def initial_values(cam: Camera, gcps: GcpSet, initial: str = "earth-pointing") -
     rays = focal_plane_vector(cam, gcps.sample) @ cam.mounting.T  # M·u, row-wise
     return InitialValues(x0, xdot, matrix_quaternion(_wahba(rays, ref)), np.zeros(3), slant,
                          "affine fit of the control points, circular orbit speed along the "
-                         "footprint, Wahba attitude, zero rates (seed 001 step 2)")
+                         "footprint, Wahba attitude, zero rates (Gong et al. 2012, step 2)")
 
 
 def nominal_values(cam: Camera, scene: SceneModel, gcps: GcpSet) -> InitialValues:
