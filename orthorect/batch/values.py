@@ -7,9 +7,15 @@ import math
 
 from ..ortho.options import (
     DEM_RESAMPLING,
+    DTYPES,
     MODES,
+    OCCLUSION,
     RESAMPLING,
+    RESAMPLING_ALIASES,
+    OptionError,
     OrthoOptions,
+    canonical_dtype,
+    canonical_resampling,
     parse_creation_options,
 )
 
@@ -20,6 +26,12 @@ ORTHO_DEFAULTS: dict = {
     "mode": _D.mode, "tolerance": _D.tolerance, "nodata": _D.nodata,
     "co": dict(_D.creation_options), "cog": _D.cog, "tile": _D.tile,
     "dem-resampling": "bicubic" if _D.dem_bicubic else "bilinear", "device": _D.device,
+    "dem-fill": _D.dem_fill,
+    # --tr is res (square pixels), --te is bounds with tap false: no columns of their own;
+    # --threads is the process's (PoCL reads it once per process), not a job's
+    "dtype": _D.dtype, "tap": _D.tap, "dst-alpha": _D.dst_alpha,
+    "stac": False,  # a STAC Item beside the output (not an OrthoOptions field: a product)
+    "occlusion": _D.occlusion,  # true ortho (docs/true-ortho.md); a mask file is ortho's only
 }
 
 
@@ -92,6 +104,20 @@ def _p_bool(v: object) -> bool:
     raise _bad("true or false", v)
 
 
+def _p_resampling(v: object) -> str:
+    """A resampling method, GDAL's names (near, cubic) accepted."""
+    return canonical_resampling(
+        _p_choice(RESAMPLING + tuple(RESAMPLING_ALIASES))(v))
+
+
+def _p_dtype(v: object) -> str:
+    """An output type by GDAL's name (Byte, UInt16, Float32 ...) or numpy's."""
+    try:
+        return canonical_dtype(v if isinstance(v, str) else repr(v))  # type: ignore[return-value]
+    except OptionError:
+        raise _bad("one of " + ", ".join(DTYPES), v) from None
+
+
 def _p_str(v: object) -> str:
     if not isinstance(v, str) or not v.strip():
         raise _bad("a string", v)
@@ -102,7 +128,7 @@ OPTION_PARSERS = {
     "crs": _p_str,
     "res": _p_positive,
     "bounds": _p_bounds,
-    "resampling": _p_choice(RESAMPLING),
+    "resampling": _p_resampling,
     "mode": _p_choice(MODES),
     "tolerance": _p_positive,
     "nodata": _p_nodata,
@@ -111,6 +137,12 @@ OPTION_PARSERS = {
     "tile": _p_int_range(16, 4096),
     "dem-resampling": _p_choice(DEM_RESAMPLING),
     "device": _p_str,
+    "dem-fill": _p_float,
+    "dtype": _p_dtype,
+    "tap": _p_bool,
+    "dst-alpha": _p_bool,
+    "stac": _p_bool,
+    "occlusion": _p_choice(OCCLUSION),
 }
 """Each ortho option by its command-line name: value -> parsed value; ValueError names what was
 expected."""

@@ -8,12 +8,15 @@ import click
 
 from .options import (
     HEIGHT,
+    InputFile,
     ProgressLine,
     check_paths,
     limit_option,
     ortho_options,
+    ortho_values,
     overwrite_option,
-    parse_co,
+    quiet_option,
+    threads_option,
     write_json,
 )
 
@@ -32,41 +35,62 @@ def _size(image: str) -> tuple[int, int]:
 
 
 @click.command()
-@click.argument("image", type=click.Path(exists=True, dir_okay=False))
-@click.option("--model", "model", default=None, type=click.Path(exists=True, dir_okay=False),
+@click.argument("image", type=InputFile())
+@click.option("--model", "model", default=None, type=InputFile(),
               help="Scene model (orthorect-scene/1 JSON).")
 @click.option("--rpc", "rpc", is_flag=False, flag_value="@image", default=None,
               help="Use an RPC: from this file (.RPB, _RPC.TXT, DIMAP/DG XML, .geom, GeoTIFF), "
                    "or from IMAGE itself when no file is named.")
-@click.option("--dem", default=None, type=click.Path(exists=True, dir_okay=False),
+@click.option("--dem", default=None, type=InputFile(),
               help="DEM (ellipsoidal heights unless --geoid, or its CRS says otherwise).")
 @click.option("--height", "height", type=HEIGHT, default=None,
               help="Instead of a DEM: one height for the whole scene (m, ellipsoidal unless "
                    "--geoid).")
-@click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
+@click.option("--geoid", type=InputFile(), default=None,
               help="Geoid grid (.gtx or GeoTIFF): the DEM heights are orthometric.")
-@click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
+@click.option("-o", "--out", "out", required=True, type=click.Path(dir_okay=False),
               help="Output GeoTIFF.")
 @click.option("--image-offset", type=int, nargs=2, default=None, metavar="LINE SAMPLE",
               help="IMAGE is a crop of the sensor image the model describes, starting at this "
                    "pixel (default: read from a crop's pure-translation geotransform; 0 0 to "
                    "ignore it).")
 @ortho_options()
+@click.option("--occlusion", default="off", show_default=True,
+              type=click.Choice(["off", "mask", "nodata"]),
+              help="True ortho: output pixels whose ground the DEM hides from the sensor. mask: "
+                   "flagged in the dataset mask (alpha band if any), values kept; nodata: also "
+                   "written as nodata. Off by default: the pass costs up to one more ortho on a "
+                   "city DSM, and a DEM without buildings hides nothing but steep slopes seen "
+                   "off nadir (docs/true-ortho.md).")
+@click.option("--occlusion-mask", type=click.Path(dir_okay=False), default=None,
+              metavar="FILE",
+              help="Also write the hidden-area mask: uint8 GeoTIFF on the output grid, 0 "
+                   "visible, 1 hidden, 255 outside the image or without DEM height (runs the "
+                   "pass even with --occlusion off).")
 @click.option("--report", type=click.Path(dir_okay=False), default=None,
               help="Write the run report (JSON) here.")
+@click.option("--stac", type=click.Path(dir_okay=False), default=None,
+              help="Write a STAC Item (JSON) of the ortho here: footprint of the valid "
+                   "pixels, datetime, projection, asset, provenance, grid error.")
+@click.option("--datetime", "when", default=None, metavar="ISO",
+              help="--stac: the acquisition time, for models that have none (an RPC).")
+@click.option("--quicklook", type=click.Path(dir_okay=False), default=None, metavar="PNG",
+              help="Also write a quicklook of the ortho (PNG, at most 1024 px a side).")
 @limit_option("--max-output-mpx", 20000.0,
               "Refuse an output of more megapixels than this (a typo in --res).")
 @overwrite_option
-@click.option("--quiet", is_flag=True, help="No progress bar, no summary.")
-def ortho(image, model, rpc, dem, height, geoid, out, image_offset, crs, res, bounds,
-          resampling, mode, tolerance, nodata, co, cog, tile, dem_resampling, device, report,
-          max_output_mpx, overwrite, quiet) -> None:
+@threads_option()
+@quiet_option()
+def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, occlusion_mask,
+          report, stac, when, quicklook, max_output_mpx, overwrite, quiet, **values
+          ) -> None:
     """Orthorectify IMAGE with its rigorous MODEL onto DEM into a map-projected GeoTIFF.
 
     \b
     orthorect ortho image.tif --model truth.json --dem dem.tif --out ortho.tif
     orthorect ortho image.tif --model scene.json --dem srtm.tif --geoid egm96_15.gtx \\
         --out ortho.tif --crs EPSG:32631 --res 2 --resampling bicubic --co COMPRESS=DEFLATE
+    orthorect ortho image.tif --rpc --dem srtm.tif -r near --tr 0.5 0.5 -ot Byte -o o.tif
     """
     from ..open_model import open_model
     from ..ortho import OrthoOptions, orthorectify
@@ -75,7 +99,16 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, crs, res, bo
         raise click.UsageError("give exactly one of --model MODEL and --rpc [RPCFILE]")
     if (dem is None) == (height is None):
         raise click.UsageError("give exactly one of --dem DEM and --height H")
-    check_paths({"--out": out, "--report": report},
+    if when is not None:
+        from ..stac import parse_time
+
+        if stac is None:
+            raise click.UsageError("--datetime is the STAC Item's: it goes with --stac FILE")
+        if parse_time(when) is None:
+            raise click.UsageError(f"--datetime {when!r}: not an ISO-8601 time "
+                                   "(2013-08-05T10:42:19Z)")
+    check_paths({"--out": out, "--report": report, "--occlusion-mask": occlusion_mask,
+                 "--stac": stac, "--quicklook": quicklook},
                 {"IMAGE": image, "--model": model, "--rpc": None if rpc == "@image" else rpc,
                  "--dem": dem, "--geoid": geoid}, overwrite)
     from ..open_model import model_for_image
@@ -83,31 +116,50 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, crs, res, bo
     geomodel = model_for_image(open_model(model=model, rpc=rpc, image=image), image,
                                from_image=rpc == "@image",
                                offset=tuple(image_offset) if image_offset else None,
-                               say=lambda s: click.echo(s, err=True))
-    opts = OrthoOptions.from_mapping({
-        "crs": crs, "res": res, "bounds": bounds, "resampling": resampling, "mode": mode,
-        "tolerance": tolerance, "nodata": nodata, "co": parse_co(co), "cog": cog,
-        "tile": tile, "dem-resampling": dem_resampling, "device": device, "quiet": quiet,
-        "max-output-mpx": max_output_mpx})
+                               say=(lambda s: None) if quiet else
+                               (lambda s: click.echo(s, err=True)))
+    # the ortho options by their manifest names (one mapping for ortho and batch)
+    opts = OrthoOptions.from_mapping({**ortho_values(values), "quiet": quiet,
+                                      "max-output-mpx": max_output_mpx,
+                                      "occlusion": occlusion,
+                                      "occlusion-mask": occlusion_mask})
     bar = ProgressLine("ortho", "tiles", enabled=not quiet and sys.stderr.isatty())
+    bar.stage("planning")  # the model's device twin, the DEM, the output grid
 
     def progress(done: int, total: int) -> None:
+        if bar.stage_name != "tiles":
+            bar.stage("tiles", total=total)
         bar.update(done, total)
+        if done == total:  # the last tiles written, then the overviews of a COG
+            bar.stage("overviews" if opts.cog else "writing")
 
-    surface = dem
+    surface, geoid_given = dem, geoid
     if height is not None:
         from ..ortho.plan import flat_dem
 
         surface = flat_dem(geomodel.for_image(*_size(image)), height, geoid)
         geoid = None
-    rep = orthorectify(image, geomodel, surface, out, opts, geoid=geoid, progress=progress)
-    if bar.done:
+    try:
+        rep = orthorectify(image, geomodel, surface, out, opts, geoid=geoid,
+                           progress=progress)
+    finally:
         bar.close()
     if report:
         write_json(report, rep)
+    if stac:
+        from ..stac import ortho_item, write_item
+
+        write_item(ortho_item(out, rep, geomodel, stac, image=image, geoid=geoid_given,
+                              when=when), stac)
+    if quicklook:
+        from ..plots import quicklook as draw
+
+        draw(out, quicklook)
     if not quiet:
         err = rep["grid_error_max_px"]
         click.echo(f"{out}: {rep['width']} x {rep['height']} px at {rep['res']:g} "
                    f"({rep['crs']}), {rep['tiles']} tiles, {rep['seconds']:.2f} s, "
                    f"{rep['mpx_per_s']:.2f} Mpx/s" + (f", grid error max {err:.4f} px"
-                                                        if err is not None else ""))
+                                                        if err is not None else "")
+                   + (f", hidden {100 * rep['hidden_fraction']:.2f} %"
+                      if "hidden_fraction" in rep else ""))

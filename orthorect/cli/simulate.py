@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
-from .options import MAX_LINES, MAX_SAMPLES, Finite
+from .options import MAX_LINES, MAX_SAMPLES, Finite, ProgressLine, threads_option
 
 #: what the simulator writes into OUTDIR (removed again when a run fails)
 OUTPUTS = ("scene.json", "truth.json", "dem.tif", "texture.tif", "image.tif", "gcps.csv")
@@ -34,16 +36,29 @@ OUTPUTS = ("scene.json", "truth.json", "dem.tif", "texture.tif", "image.tif", "g
               help="Target latitude (deg; the sun-synchronous orbits reach about 81 deg).")
 @click.option("--dem-cell", default=None, type=Finite(1, 1000),
               help="DEM cell size in m (default: 4 GSD, clipped to 8..30 m).")
+@click.option("--terrain", default="natural", show_default=True,
+              type=click.Choice(["natural", "city"]),
+              help="natural: plains and mountains; city: flat-roofed box buildings (8-150 m) "
+                   "on gentle terrain, a 2 m DSM by default (true-ortho scenes).")
+@click.option("--roll", default=0.0, show_default=True, type=Finite(-45, 45),
+              help="View angle across track (deg, + right of track; zy3-* sensors).")
+@click.option("--pitch", default=None, type=Finite(-45, 45),
+              help="View angle along track (deg, + forward; default: the sensor's own).")
+@click.option("--dem-crs", default="EPSG:4326", show_default=True,
+              type=click.Choice(["EPSG:4326", "utm"], case_sensitive=False),
+              help="CRS of dem.tif: lon/lat, or the scene's UTM zone (a projected DSM).")
 @click.option("--no-render", is_flag=True,
               help="Procedural raw image instead of the rendered texture (benchmark scenes).")
 @click.option("--zy3-aux", "zy3_aux", default=None, type=click.Path(file_okay=False),
               help="zy3-* sensors: also write the truth scene as ZY-3 auxiliary files "
                    "(*_att.txt, *_gps.txt, *_imagingTime.txt, NAD.cbr, NAD.txt) into this "
                    "folder, for 'orthorect import'.")
+@threads_option()
 def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gcps: int,
              n_control: int, gcp_image_sigma: float, gcp_ground_sigma: float,
              relief: float | None, lon: float | None, lat: float | None,
-             dem_cell: float | None, no_render: bool, zy3_aux: str | None) -> None:
+             dem_cell: float | None, terrain: str, roll: float, pitch: float | None,
+             dem_crs: str, no_render: bool, zy3_aux: str | None) -> None:
     """Simulate a scene with known truth into OUTDIR.
 
     Writes scene.json (nominal model), truth.json (with injected errors), dem.tif, texture.tif,
@@ -55,6 +70,8 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
     if zy3_aux is not None and not sensor.startswith("zy3-"):
         raise click.UsageError(f"--zy3-aux writes ZY-3 auxiliary files: it needs a zy3-* "
                                f"sensor, not {sensor}")
+    if roll and not sensor.startswith("zy3-"):
+        raise click.UsageError(f"--roll turns a zy3-* look-angle table, not {sensor}")
     if n_control > n_gcps:
         from ..errors import UsageError
 
@@ -64,8 +81,20 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
                              n_gcps=n_gcps, n_control=n_control,
                              gcp_image_sigma=gcp_image_sigma,
                              gcp_ground_sigma=gcp_ground_sigma, relief=relief, lon=lon, lat=lat,
-                             dem_cell=dem_cell, render=not no_render)
-    summary = _run_or_clean(outdir, lambda: run(outdir, opts))
+                             dem_cell=dem_cell, render=not no_render, terrain=terrain,
+                             roll=roll, pitch=pitch, dem_crs=dem_crs)
+    bar = ProgressLine("simulate", "lines", enabled=sys.stderr.isatty())
+
+    def progress(stage: str, done: int, total: int) -> None:
+        if stage != bar.stage_name:
+            bar.stage(stage, total=total or 0, unit="lines" if total else "")
+        if total:
+            bar.update(done, total)
+
+    try:
+        summary = _run_or_clean(outdir, lambda: run(outdir, opts, progress=progress))
+    finally:
+        bar.close()
     inj = summary["injected"]
     click.echo(f"simulated {sensor} seed {seed}: {lines} x {samples} px, relief "
                f"{summary['relief_m']:.0f} m, {summary['gcps']} GCPs -> {outdir}")

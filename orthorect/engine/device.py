@@ -16,7 +16,7 @@ from importlib import resources
 from ..errors import OrthorectError
 
 KERNEL_FILES = ("common.h", "dem.cl", "ground.cl", "inverse.cl", "grid3d.cl", "ray.cl",
-                "resample.cl", "fused.cl", "rpc.cl")
+                "resample.cl", "fused.cl", "rpc.cl", "occlusion.cl")
 INSTALL_HINT = (
     "No OpenCL platform found. Install PoCL, the portable CPU implementation: "
     "pip install 'pyopencl[pocl]' (or your GPU vendor's OpenCL driver and ocl-icd)."

@@ -61,8 +61,9 @@ def orthorectify(image: str | os.PathLike, model, dem, out: str | os.PathLike,
     t_start = time.perf_counter()
     # no input is ever overwritten, whoever calls (an existing output is replaced: the command
     # line asks --overwrite for that)
-    check_outputs({"output": out}, {"image": image, "model": model.name, "geoid": geoid,
-                                    "DEM": dem.source if isinstance(dem, Dem) else dem},
+    check_outputs({"output": out, "occlusion mask": opts.occlusion_mask},
+                  {"image": image, "model": model.name, "geoid": geoid,
+                   "DEM": dem.source if isinstance(dem, Dem) else dem},
                   overwrite=True)
     with DEVICE_LOCK:
         ps = PreparedScene(image, model, dem, opts, geoid)

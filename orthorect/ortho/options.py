@@ -13,8 +13,38 @@ class OptionError(OrthoError, UsageError):
 
 
 RESAMPLING = ("nearest", "bilinear", "bicubic", "lanczos")
+#: GDAL's names of the same methods (``gdalwarp -r near|cubic``), accepted everywhere
+RESAMPLING_ALIASES = {"near": "nearest", "cubic": "bicubic"}
 MODES = ("grid", "exact")
 DEM_RESAMPLING = ("bilinear", "bicubic")
+#: --occlusion: off (no hidden-area pass, the default: see docs/true-ortho.md), mask (hidden
+#: pixels flagged in the dataset mask, values kept), nodata (flagged and written as nodata)
+OCCLUSION = ("off", "mask", "nodata")
+#: output types by GDAL's name (``-ot``) -> numpy's name; numpy's names are accepted too
+DTYPES = {"Byte": "uint8", "Int8": "int8", "UInt16": "uint16", "Int16": "int16",
+          "UInt32": "uint32", "Int32": "int32", "Float32": "float32", "Float64": "float64"}
+
+
+def canonical_resampling(name: str) -> str:
+    """A resampling name as :data:`RESAMPLING` spells it (GDAL's ``near``, ``cubic`` mapped;
+    any case); an unknown name is returned as given (refused later, naming the choices)."""
+    key = str(name).strip().lower()
+    return RESAMPLING_ALIASES.get(key, key)
+
+
+def canonical_dtype(name: str | None) -> str | None:
+    """An output type as numpy names it, from GDAL's name (``Byte``, ``Float32``, any case) or
+    numpy's (``uint8``); None stays None (the image's own type).
+
+    Raises OptionError naming the types.
+    """
+    if name is None:
+        return None
+    key = str(name).strip().lower()
+    for gdal, npy in DTYPES.items():
+        if key in (gdal.lower(), npy):
+            return npy
+    raise OptionError(f"-ot {name}: expected one of {', '.join(DTYPES)}")
 
 
 @dataclass
@@ -35,6 +65,21 @@ class OrthoOptions:
     gdal_cache_mb: int = 256  # GDAL block cache while writing (MB)
     quiet: bool = True
     max_output_mpx: float = 20000.0  # refuse larger outputs (20 Gpx: 141k x 141k px)
+    occlusion: str = "off"  # off | mask | nodata: pixels the DEM hides (true ortho)
+    occlusion_mask: str | None = None  # uint8 GeoTIFF: 0 visible, 1 hidden, 255 no value
+    # output type (numpy name; None: the image's); integer types clip to their range
+    dtype: str | None = None
+    # given bounds snapped outward to multiples of res (target-aligned pixels, gdalwarp -tap);
+    # False: exactly the bounds (gdalwarp -te without -tap). The footprint is always snapped.
+    tap: bool = True
+    dst_alpha: bool = False  # an alpha band (255 where valid) instead of nodata
+    # a height (m, in the DEM's datum) for the DEM's holes and beyond its ends; None: their
+    # output pixels are nodata (counted and said)
+    dem_fill: float | None = None
+
+    def __post_init__(self) -> None:
+        self.resampling = canonical_resampling(self.resampling)
+        self.dtype = canonical_dtype(self.dtype)
 
     @classmethod
     def from_mapping(cls, o: dict) -> OrthoOptions:
@@ -52,7 +97,11 @@ class OrthoOptions:
                    tile=o.get("tile") or d.tile,
                    dem_bicubic=o.get("dem-resampling") == "bicubic",
                    quiet=o.get("quiet", True),
-                   max_output_mpx=o.get("max-output-mpx") or d.max_output_mpx)
+                   max_output_mpx=o.get("max-output-mpx") or d.max_output_mpx,
+                   occlusion=o.get("occlusion") or d.occlusion,
+                   occlusion_mask=o.get("occlusion-mask"),
+                   dtype=o.get("dtype"), tap=d.tap if o.get("tap") is None else bool(o["tap"]),
+                   dst_alpha=bool(o.get("dst-alpha")), dem_fill=o.get("dem-fill"))
 
 
 def parse_creation_options(v: object) -> dict:

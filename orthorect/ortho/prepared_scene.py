@@ -29,9 +29,13 @@ from ..engine.resample import (
 )
 from ..engine.tile import TileKernels
 from ..geomodel import GeoModel
+from .bands import band_layout
+from .occlusion import OcclusionPass, check_occlusion, wanted
+from .occlusion import apply as apply_occlusion
 from .options import MODES, OptionError, OrthoOptions
 from .plan import OutputPlan, abs_path, plan_output
 from .source import Source
+from .surface import prepare_surface
 from .tiles import tile_geometry, tile_rng
 
 
@@ -66,11 +70,14 @@ class PreparedScene:
     def __init__(self, image: str | os.PathLike, model: GeoModel, dem: str | os.PathLike | Dem,
                  opts: OrthoOptions, geoid: str | None = None):
         check_options(opts)
+        check_occlusion(opts)
         self.opts = opts
         d = self.dem = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
         try:
             with rasterio.open(image) as src:
-                self.bands, self.dtype, self.src_nodata = src.count, src.dtypes[0], src.nodata
+                # the output's bands, type, colours and alpha from the image's (bands.py)
+                lay = self.layout = band_layout(src, opts)
+                self.bands, self.dtype, self.src_nodata = lay.count, lay.dtype, src.nodata
                 size = self.size = (src.height, src.width)
         except rasterio.errors.RasterioIOError as exc:
             raise OptionError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None
@@ -78,21 +85,30 @@ class PreparedScene:
         model = self.model = model.for_image(*size)
         if size != (model.lines, model.samples):
             raise OptionError(f"{image}: image is {size[0]} lines x {size[1]} samples but "
-                             f"the model {model.name} says {model.lines} x {model.samples}")
+                             f"the model {model.name} says {model.lines} x {model.samples} "
+                             "(a crop of that image? give its offset with --image-offset "
+                             "LINE SAMPLE)")
+        d, dem_meta = prepare_surface(model, d, opts.dem_fill)
+        self.dem = d
         eng = self.eng = get_engine(opts.device)
         grid = self.grid = plan_output(model, d, opts)
         self.kern = TileKernels(device_model(model, eng), d.grid.data,
                                 bicubic=opts.dem_bicubic, engine=eng)
         nodata = opts.nodata
-        if nodata is None:
+        if nodata is None and not lay.alpha:  # with an alpha band: no nodata unless given
             nodata = float("nan") if np.issubdtype(np.dtype(self.dtype), np.floating) else 0.0
         self.nodata = nodata
+        self.fill = 0.0 if nodata is None else nodata  # where no value, in the data bands
         self.geo = Geodesy(grid, d)
+        # true ortho: the hidden-area pass (ortho/occlusion.py), None when not asked for
+        self.occ = OcclusionPass(model, self.geo, self.kern, d, opts) if wanted(opts) else None
         self.code = METHODS[opts.resampling]
         self.margin = support_margin(opts.resampling) + 1
         self.source = Source(str(image))
         self.plan = OutputPlan.build(grid, opts, self.bands, self.dtype, nodata, meta={
-            "model": abs_path(model.name), "dem": abs_path(d.source), "device": eng.name})
+            "model": abs_path(model.name), "dem": abs_path(d.source), "device": eng.name,
+            **dem_meta},
+            colorinterp=lay.colorinterp, descriptions=lay.descriptions)
 
     def compute(self, tiles, progress=None):
         """``(tile, block, TileReport)`` for each of ``tiles`` in order; the source window of a
@@ -105,13 +121,14 @@ class PreparedScene:
         kern, opts = self.kern, self.opts
         bands, nodata, size = self.bands, self.nodata, self.size
         # integer outputs are converted on the device (same rule as to_dtype, tested equal)
-        on_device = self.dtype in DEVICE_INT_TYPES
+        lay, fill = self.layout, self.fill
+        on_device = self.dtype in DEVICE_INT_TYPES and not lay.alpha
         if on_device:
             check_nodata(np.dtype(self.dtype), nodata)
         # the image's type is the output's: coordinates, resampling and conversion in one pass,
         # launched on a side queue as soon as the tile's source is read, so that it runs while
         # the host prepares the next tile (coarse grids, grid nodes, error check on the queue)
-        fused = fused_supported(self.dtype) and nodata is not None
+        fused = fused_supported(self.dtype) and not lay.alpha and nodata is not None
         side = self.side_queue() if fused else None
 
         def start(job):
@@ -131,13 +148,24 @@ class PreparedScene:
             if run is not None:  # grid mode, one pass (fused.cl)
                 block = run.result()
             elif data is None:
-                block = np.full((bands, hh * ww), nodata, dtype=self.dtype)
+                block = np.full((bands, hh * ww), fill, dtype=self.dtype)
+                if lay.alpha:
+                    block[-1] = 0
+            elif lay.alpha:  # the alpha band a mask, not data (bands.py)
+                vals = resample_coords(kern.eng, tg.coords, hh * ww,
+                                       lay.masked_source(data, self.src_nodata), tg.window[0],
+                                       tg.window[2], size[0], size[1], self.code,
+                                       float("nan"), float("nan"))
+                block = lay.with_alpha(vals, fill)
             else:
                 vals = resample_coords(kern.eng, tg.coords, hh * ww, data, tg.window[0],
                                        tg.window[2], size[0], size[1], self.code,
                                        self.src_nodata, nodata,
                                        out_dtype=self.dtype if on_device else None)
                 block = vals if on_device else to_dtype(vals, self.dtype, nodata)
+            if self.occ is not None:  # the tile's hidden pixels (computed with its geometry)
+                block = apply_occlusion(opts, block, tg.report.occlusion, tg.report, fill,
+                                        lay.alpha, nodata)
             return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
 
         pending = None
@@ -146,6 +174,8 @@ class PreparedScene:
             cg = coarse_grids(self.geo, r0, c0, hh, ww)
             tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile), self.margin,
                                size)
+            if self.occ is not None:
+                tg.report.occlusion = self.occ.tile(cg, tg, tile, size)
             fut = None
             if tg.window is not None:
                 a0, a1, b0, b1 = tg.window

@@ -32,6 +32,8 @@ class TileReport:
     levels: int | None = None
     err_max_px: float | None = None
     err_rms_px: float | None = None
+    hidden_px: int | None = None  # --occlusion: pixels the DEM hides, and those it does not
+    visible_px: int | None = None
 
 
 @dataclass

@@ -14,6 +14,7 @@ host reference model, so tests of that reference go to ERFA, pyproj and brute-fo
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,6 +51,10 @@ class SimulationOptions:
     jitter: float = 1.0  # scale of the attitude wobble (2-8 urad at 0.05-0.4 Hz); 0: smooth
     error_seed: int | None = None  # seed of the injected errors (default: seed); a stereo set
     # shares seed (epoch, orbit, terrain) and draws each view's errors from its own error_seed
+    terrain: str = "natural"  # natural | city (box buildings on gentle terrain: true ortho)
+    roll: float = 0.0  # deg across track (+ right), table cameras
+    pitch: float | None = None  # deg along track (+ forward); default: the sensor's own view
+    dem_crs: str = "EPSG:4326"  # or "utm": the DEM in the UTM zone of the scene (a projected DSM)
 
 
 def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneModel, dict]:
@@ -90,6 +95,48 @@ def inject_errors(nominal: SceneModel, rng: np.random.Generator) -> tuple[SceneM
     return truth, injected
 
 
+TERRAINS = ("natural", "city")
+CITY_TOP = 150.0  # m: the tallest city tower (terrain.city)
+
+
+def dem_grid(bounds: tuple[float, float, float, float], cell: float, crs: str):
+    """Geotransform, rows, columns and CRS of a DEM of ``cell`` m covering lon/lat ``bounds``:
+    ``EPSG:4326``, or ``utm`` (the zone of the bounds' centre, north-up metres)."""
+    if crs.lower() != "utm":
+        return (*terrain.grid_for(bounds, cell), "EPSG:4326")
+    from affine import Affine
+    from pyproj import Transformer
+
+    from ..engine.grids import parse_crs
+
+    w, s, e, n = bounds
+    utm = parse_crs("utm", 0.5 * (w + e), 0.5 * (s + n))
+    to = Transformer.from_crs("EPSG:4326", utm, always_xy=True)
+    lon = np.linspace(w, e, 9)
+    lat = np.linspace(s, n, 9)
+    x, y = to.transform(*np.meshgrid(lon, lat))
+    x0, y1 = np.floor(x.min() / cell) * cell, np.ceil(y.max() / cell) * cell
+    nx = int(np.ceil((x.max() - x0) / cell)) + 1
+    ny = int(np.ceil((y1 - y.min()) / cell)) + 1
+    return Affine(cell, 0, x0, 0, -cell, y1), ny, nx, utm.to_string()
+
+
+def roof_texture(tex: np.ndarray, ttr, dem: Dem, roofs: np.ndarray) -> np.ndarray:
+    """The texture with the roofs of ``roofs`` (a mask on the DEM grid) painted bright."""
+    ny, nx = tex.shape
+    lon = ttr.c + (np.arange(nx) + 0.5) * ttr.a
+    lat = ttr.f + (np.arange(ny) + 0.5) * ttr.e
+    out = tex.copy()
+    for r0 in range(0, ny, 256):
+        lo, la = np.meshgrid(lon, lat[r0:r0 + 256])
+        row, col = dem.grid.pixel(lo, la)
+        ri = np.clip(np.rint(row), 0, roofs.shape[0] - 1).astype(int)
+        ci = np.clip(np.rint(col), 0, roofs.shape[1] - 1).astype(int)
+        on = roofs[ri, ci]
+        out[r0:r0 + 256][on] = 0.35 * out[r0:r0 + 256][on] + 600.0
+    return out
+
+
 def footprint_bounds(model: SensorModel, h_lo: float, h_hi: float, margin: float = 0.15
                      ) -> tuple[float, float, float, float]:
     """lon/lat box of the image border located at two heights, grown by ``margin``."""
@@ -111,7 +158,8 @@ def footprint_bounds(model: SensorModel, h_lo: float, h_hi: float, margin: float
 KERNEL_RENDER_PIXELS = 2_000_000
 
 
-def render(model: SensorModel, dem: Dem, tex: Grid, rows_per_chunk: int = 64) -> np.ndarray:
+def render(model: SensorModel, dem: Dem, tex: Grid, rows_per_chunk: int = 64,
+           progress=None) -> np.ndarray:
     """Raw image through ``model``: DEM ray intersection per pixel, texture sampled there.
 
     Scenes up to ``KERNEL_RENDER_PIXELS`` use the direct numpy model (independent of the
@@ -135,6 +183,8 @@ def render(model: SensorModel, dem: Dem, tex: Grid, rows_per_chunk: int = 64) ->
         p = locate(lg, sg)
         lon, lat, _ = ecef_to_geodetic(p)
         out[l0:l0 + ll.size] = tex.sample(lon, lat)
+        if progress is not None:  # (stage, lines done, lines)
+            progress("rendering", l0 + ll.size, model.lines)
     return out
 
 
@@ -229,14 +279,23 @@ def write_gcps(path: Path, rows: list[dict]) -> None:
                         f"{r['lat']:.9f}", f"{r['height']:.4f}", r["role"]])
 
 
-def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
-    """Simulate a scene into ``outdir``; returns a summary (paths, sizes, injected errors)."""
+def simulate(outdir: str | Path, opts: SimulationOptions, progress=None) -> dict:
+    """Simulate a scene into ``outdir``; returns a summary (paths, sizes, injected errors).
+    ``progress(stage, done, total)``: the stages (terrain, texture, rendering by lines, GCPs)."""
+    def say(stage: str, done: int = 0, total: int = 0) -> None:
+        if progress is not None:
+            progress(stage, done, total)
+
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     sensor = sensors.get(opts.sensor)
+    if opts.pitch is not None:
+        sensor = dataclasses.replace(sensor, along_view_deg=float(opts.pitch))
+    if opts.terrain not in TERRAINS:
+        raise ValueError(f"unknown terrain {opts.terrain!r} (known: {', '.join(TERRAINS)})")
     rng = np.random.default_rng(opts.seed)
     nominal = make_scene(sensor, rng, opts.lines, opts.samples, opts.lon, opts.lat,
-                         jitter=opts.jitter)
+                         jitter=opts.jitter, roll_deg=opts.roll)
     nominal.source = str(out / "scene.json")
     err_rng = rng if opts.error_seed is None else np.random.default_rng(opts.error_seed)
     truth, injected = inject_errors(nominal, err_rng)
@@ -244,27 +303,37 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     model = SensorModel(truth)
 
     # terrain under the footprint
+    say("terrain")
     lon0, lat0, lon1, lat1 = footprint_bounds(model, 0.0, 2000.0)
     width_m = min((lon1 - lon0) * 111320 * np.cos(np.radians(lat0)), (lat1 - lat0) * 110574)
     # real relief without cliffs: up to 2000 m, at most a quarter of the footprint width
-    relief = opts.relief if opts.relief is not None else float(min(2000.0, 0.25 * width_m))
+    city = opts.terrain == "city"
+    relief = opts.relief if opts.relief is not None else (
+        20.0 if city else float(min(2000.0, 0.25 * width_m)))
     base = float(rng.uniform(50, 400))
     gsd = sensor.gsd_across
-    cell = opts.dem_cell or float(np.clip(4 * gsd, 8.0, 30.0))
-    bounds = footprint_bounds(model, base, base + relief)
-    tr, ny, nx = terrain.grid_for(bounds, cell)
-    heights = terrain.terrain(rng, ny, nx, relief, base)
-    write_geotiff(out / "dem.tif", heights.astype(np.float32), tr, "EPSG:4326", nodata=-32768.0)
-    dem = Dem(Grid(heights, tr, "EPSG:4326", str(out / "dem.tif")))
+    cell = opts.dem_cell or (2.0 if city else float(np.clip(4 * gsd, 8.0, 30.0)))
+    bounds = footprint_bounds(model, base, base + relief + (CITY_TOP if city else 0.0))
+    tr, ny, nx, dem_crs = dem_grid(bounds, cell, opts.dem_crs)
+    roofs = None
+    if city:
+        heights, roofs = terrain.city(rng, ny, nx, cell, relief, base)
+    else:
+        heights = terrain.terrain(rng, ny, nx, relief, base)
+    write_geotiff(out / "dem.tif", heights.astype(np.float32), tr, dem_crs, nodata=-32768.0)
+    dem = Dem(Grid(heights, tr, dem_crs, str(out / "dem.tif")))
 
     holes = 0
     if opts.render:
         # texture at about half the ground sample distance
+        say("texture")
         ttr, tny, tnx = terrain.grid_for(bounds, min(sensor.gsd_across, sensor.gsd_along) / 2)
         tex = terrain.texture(rng, tny, tnx)
+        if roofs is not None:  # roofs bright and plain on the texture: ghosts are easy to see
+            tex = roof_texture(tex, ttr, dem, roofs)
         write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326")
         tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
-        img = render(model, dem, tex_grid)
+        img = render(model, dem, tex_grid, progress=progress)
         bad = ~np.isfinite(img)
         holes = int(bad.sum())
         raw = np.where(bad, 0, np.rint(img)).astype(np.uint16)
@@ -272,6 +341,7 @@ def simulate(outdir: str | Path, opts: SimulationOptions) -> dict:
     else:  # not the texture seen through the model: only the geometry files are truth
         write_procedural_image(out / "image.tif", opts.lines, opts.samples)
 
+    say("GCPs")
     gcps = make_gcps(model, dem, opts, rng)
     write_gcps(out / "gcps.csv", gcps)
     save(nominal, out / "scene.json")

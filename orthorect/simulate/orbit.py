@@ -89,8 +89,10 @@ class Orbit:
 
 def make_scene(sensor: Sensor, rng: np.random.Generator, lines: int, samples: int,
                lon: float | None = None, lat: float | None = None,
-               jitter: float = 1.0) -> SceneModel:
-    """The nominal scene model of a simulated acquisition."""
+               jitter: float = 1.0, roll_deg: float = 0.0) -> SceneModel:
+    """The nominal scene model of a simulated acquisition; ``roll_deg`` turns the view across
+    track (+: right of the flight direction; table cameras), so the footprint lies
+    ``altitude · tan(roll)`` to the side of the target."""
     lon = float(rng.uniform(-5.0, 120.0)) if lon is None else lon
     lat = float(rng.uniform(20.0, 50.0)) if lat is None else lat
     epoch = _epoch(rng)
@@ -128,6 +130,8 @@ def make_scene(sensor: Sensor, rng: np.random.Generator, lines: int, samples: in
     centre = (samples - 1) / 2.0
     mounting = Mounting()
     if sensor.camera == "focal_plane":
+        if roll_deg:
+            raise ValueError(f"{sensor.name}: --roll is for the table cameras (zy3-*)")
         look = LookAngles("focal_plane", focal_length=sensor.focal_length,
                           pixel_size=sensor.pixel_size, center_sample=centre)
         mounting = Mounting(roll=view)  # eq. 4's r turns the view about X, i.e. along track
@@ -142,7 +146,9 @@ def make_scene(sensor: Sensor, rng: np.random.Generator, lines: int, samples: in
         # field position on the full detector array (the image is its centre part): -1 .. 1 at
         # the array ends, so the lens curvature per pixel is that of the real camera
         x = (np.arange(samples) - centre) / (sensor.detectors / 2.0)
-        psi_y = -np.arctan((np.arange(samples) - centre) * ifov) + 2e-5 * x**2
+        # u_x = -tan psi_y points right of track: a roll to the right is psi_y = -roll
+        psi_y = (-np.arctan((np.arange(samples) - centre) * ifov) + 2e-5 * x**2
+                 - np.radians(roll_deg))
         psi_x = view + 1.5e-5 * x**2 - 3e-6 * x
         look = LookAngles("table", psi_x=psi_x, psi_y=psi_y)
         attitude = Attitude("J2000", att_t, matrix_quaternion(r_jb), Interpolation("slerp"))

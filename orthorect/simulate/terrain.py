@@ -79,3 +79,45 @@ def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
     for c in range(nx):
         img[:, c] = np.convolve(img[:, c], k, mode="same")
     return np.clip(img, 0, 1023, out=img).astype(np.float32)
+
+
+def city(rng: np.random.Generator, ny: int, nx: int, cell_m: float, relief: float,
+         base: float, towers: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A surface model of flat-roofed box buildings on gentle terrain (``--terrain city``):
+    heights (ny, nx) and the roof mask (True on buildings).
+
+    Blocks of about 60-100 m separated by streets hold 1-4 buildings each, 8-45 m tall; a few
+    towers (``towers``, default one per 0.25 km², at least 2) of 80-150 m. Walls are vertical
+    in the grid (one cell from street to roof) and roofs flat at the highest ground under the
+    building plus its height: the renderer then sees real hidden ground behind every wall.
+    """
+    ground = base + relief * (_fbm(rng, ny, nx, 4.0) * 0.25 + 0.5)
+    z = ground.copy()
+    roof = np.zeros((ny, nx), dtype=bool)
+
+    def put(r0: int, c0: int, hr: int, hc: int, height: float) -> None:
+        r1, c1 = min(ny, r0 + hr), min(nx, c0 + hc)
+        r0, c0 = max(0, r0), max(0, c0)
+        if r1 - r0 < 2 or c1 - c0 < 2:
+            return
+        z[r0:r1, c0:c1] = ground[r0:r1, c0:c1].max() + height
+        roof[r0:r1, c0:c1] = True
+
+    block = max(8, int(round(rng.uniform(60, 100) / cell_m)))
+    street = max(3, int(round(16 / cell_m)))
+    for br in range(0, ny, block + street):
+        for bc in range(0, nx, block + street):
+            if rng.uniform() < 0.15:  # a square or a park
+                continue
+            for _ in range(int(rng.integers(1, 5))):
+                hr, hc = (int(x) for x in rng.integers(max(3, block // 4), block + 1, size=2))
+                r0 = br + int(rng.integers(0, max(1, block - hr + 1)))
+                c0 = bc + int(rng.integers(0, max(1, block - hc + 1)))
+                put(r0, c0, hr, hc, float(rng.uniform(8, 45)))
+    area_km2 = ny * nx * cell_m * cell_m / 1e6
+    n_towers = max(2, int(round(area_km2 / 0.25))) if towers is None else towers
+    for _ in range(n_towers):
+        side = max(3, int(round(rng.uniform(20, 40) / cell_m)))
+        r0, c0 = int(rng.integers(0, max(1, ny - side))), int(rng.integers(0, max(1, nx - side)))
+        put(r0, c0, side, side, float(rng.uniform(80, 150)))
+    return z, roof
