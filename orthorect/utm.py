@@ -1,10 +1,13 @@
-"""The UTM zone of a point (``--crs utm``): pyproj's database of the WGS 84 / UTM CRSs
-(``pyproj.database.query_utm_crs_info``, the zones whose EPSG area of use holds the point),
-plus the exceptions of the UTM/MGRS grid that those areas of use do not carry.
+"""The UTM zone of a point (``--crs utm``): the 6° zone of Snyder (1987, *Map Projections -- A
+Working Manual*, p. 62), ``floor((lon + 180) / 6) + 1``, north from the equator on, checked
+against pyproj's EPSG database, plus the exceptions of the UTM/MGRS grid that the database does
+not carry.
 
-- At a zone boundary (a multiple of 6° of longitude) or on the equator two or four zones hold
-  the point: the eastern zone and the northern hemisphere are taken, the zone number
-  ``floor((lon + 180) / 6) + 1`` (Snyder 1987, *Map Projections -- A Working Manual*, p. 62).
+- The zone's WGS 84 / UTM CRS (EPSG:326zz, 327zz) must hold the point in its EPSG area of use
+  (``CRS.area_of_use``, 2 ms); where it does not, the zones of
+  ``pyproj.database.query_utm_crs_info`` for the point are taken instead (the eastern one, the
+  northern hemisphere at the equator). That query costs 0.2-0.3 s a call here, against 2 ms
+  (measured), so it is the fall-back, not the rule; the tests hold the rule to it.
 - Norway and Svalbard (DMA TM 8358.1, *Datums, Ellipsoids, Grids and Grid Reference Systems*,
   sec. 2-6): zone 32 is widened west to 3°E between 56°N and 64°N (32V); between 72°N and
   84°N zones 32, 34 and 36 are not used and 31, 33, 35, 37 are widened (31X 0–9°E, 33X
@@ -15,6 +18,7 @@ plus the exceptions of the UTM/MGRS grid that those areas of use do not carry.
 
 from __future__ import annotations
 
+import functools
 import math
 
 from .errors import UsageError
@@ -27,10 +31,10 @@ class UtmError(UsageError):
     """``--crs utm`` for a point UTM does not cover."""
 
 
+@functools.lru_cache(maxsize=256)
 def utm_zone(lon: float, lat: float) -> tuple[int, bool]:
     """``(zone, north)`` of a point (see the module docstring)."""
-    from pyproj.aoi import AreaOfInterest
-    from pyproj.database import query_utm_crs_info
+    from pyproj import CRS
 
     if not (math.isfinite(lon) and math.isfinite(lat)):
         raise UtmError(f"--crs utm: the scene centre ({lon}, {lat}) is not a point")
@@ -39,19 +43,31 @@ def utm_zone(lon: float, lat: float) -> tuple[int, bool]:
                        "polar stereographic --crs (EPSG:3413 or EPSG:3031, UPS EPSG:32661 / "
                        "EPSG:32761)")
     lon = (lon + 180.0) % 360.0 - 180.0
+    if 56.0 <= lat < 64.0 and 3.0 <= lon < 12.0:
+        return 32, True
+    if 72.0 <= lat < 84.0 and 0.0 <= lon < 42.0:
+        return next(z for a, b, z in _SVALBARD if a <= lon < b), True
+    zone, north = int(math.floor((lon + 180.0) / 6.0)) % 60 + 1, lat >= 0.0
+    a = CRS.from_epsg((32600 if north else 32700) + zone).area_of_use
+    if a is not None and a.west <= lon <= a.east and a.south <= lat <= a.north:
+        return zone, north
+    return query_zone(lon, lat)
+
+
+def query_zone(lon: float, lat: float) -> tuple[int, bool]:
+    """``(zone, north)`` from the zones pyproj's database gives for the point (the eastern
+    one at a boundary, north at the equator), without the Norway/Svalbard exceptions."""
+    from pyproj.aoi import AreaOfInterest
+    from pyproj.database import query_utm_crs_info
+
     zones = sorted({(int(c.code[-2:]), c.code[2] == "6") for c in query_utm_crs_info(
         datum_name="WGS 84", area_of_interest=AreaOfInterest(lon, lat, lon, lat))
         if c.code.startswith(("326", "327"))})
-    if not zones:  # (EPSG's areas cover 80°S..84°N whole; kept for another database)
+    if not zones:
         raise UtmError(f"--crs utm: no WGS 84 / UTM zone holds ({lon:.4f}, {lat:.4f})")
     north = any(n for _, n in zones) and lat >= 0.0
     numbers = sorted({z for z, n in zones if n == north}) or sorted({z for z, _ in zones})
-    zone = numbers[-1] if not (numbers[0] == 1 and numbers[-1] == 60) else 1  # the east one
-    if 56.0 <= lat < 64.0 and 3.0 <= lon < 12.0:
-        zone = 32
-    elif 72.0 <= lat < 84.0:
-        zone = next((z for a, b, z in _SVALBARD if a <= lon < b), zone)
-    return zone, north
+    return (1 if numbers[0] == 1 and numbers[-1] == 60 else numbers[-1]), north
 
 
 def utm_crs(lon: float, lat: float):

@@ -414,13 +414,17 @@ def test_utm_zone_with_the_norway_and_svalbard_exceptions():
         return zone, lat >= 0
 
     rng = np.random.default_rng(5)
-    # (pyproj's query takes ~0.17 s a point: a few random points, then the edge cases)
-    pts = np.column_stack([rng.uniform(-180, 180, 8), rng.uniform(-80, 84, 8)])
+    pts = np.column_stack([rng.uniform(-180, 180, 300), rng.uniform(-80, 84, 300)])
     pts = np.vstack([pts, [[4.5, 60.5], [2.9, 60], [11.9, 63.9], [10, 78], [8.9, 75],
                            [21.0, 80], [41.9, 83], [6.0, 45], [0.0, 0.0], [3, -1e-9],
                            [179.999, 10], [-180, 10], [5.2, 44.2]]])
     for lon, lat in pts:
         assert utm_zone(lon, lat) == truth(lon, lat), (lon, lat)
+    # pyproj's database agrees outside the exceptions (its query, ~0.2 s a point: the fall-back)
+    from orthorect.utm import query_zone
+
+    for lon, lat in pts[:8].tolist() + [[6.0, 45], [0.0, 0.0], [3, -1e-9], [-180, 10]]:
+        assert query_zone(lon, lat) == truth(lon, lat), (lon, lat)
     assert utm_crs(4.5, 60.5).to_epsg() == 32632 and utm_crs(10, 78).to_epsg() == 32633
     assert utm_crs(24.4, -33.65).to_epsg() == 32735
     with pytest.raises(UsageError, match="beyond UTM"):
