@@ -38,21 +38,26 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES: dict[str, tuple[list[str], list[str]]] = {
     "model": (["orthorect/model/*"], [
         "tests/test_equations.py", "tests/test_model.py", "tests/test_compose.py",
-        "tests/test_oracle.py", "-k", "not experiment_tables and not self_check"]),
+        "tests/test_oracle.py", "tests/test_geomodel.py", "tests/test_survivors.py",
+        "-k", "not experiment_tables and not self_check"]),
     "engine": (["orthorect/engine/*"], [
         "tests/test_kernels.py", "tests/test_resample.py", "tests/test_rpc_terms.py",
-        "tests/test_ray.py", "tests/test_ortho.py",
-        "-k", "not coordinate_image and not texture and not geoid and not every_resampling"]),
+        "tests/test_ray.py", "tests/test_ortho.py", "tests/test_survivors.py",
+        "tests/test_occlusion.py", "-k", "not coordinate_image and not texture and not "
+        "geoid_converts and not every_resampling"]),
     "rpc": (["orthorect/rpc/*"], [
         "tests/test_rpc_terms.py", "tests/test_rpc.py", "tests/test_rpc_read.py",
-        "tests/test_compose.py", "-k",
-        "not jitter and not 10k_scene and not real_pleiades and not los_ and not qde"]),
+        "tests/test_compose.py", "tests/test_geomodel.py", "tests/test_survivors.py",
+        "tests/test_vs_gdal.py", "-k", "not jitter and not 10k_scene and not real_pleiades "
+        "and not los_ and not qde"]),
     "refine": (["orthorect/refine/*"], [
         "tests/test_compose.py", "tests/test_refine.py", "tests/test_qde.py",
         "-k", "not experiment_tables"]),
     "grid": (["orthorect/ortho/tiles.py", "orthorect/ortho/plan.py"], [
         "tests/test_ortho.py", "-k", "reported or kernels_against or bad_inputs"]),
 }
+#: "suspicious" (the tests errored rather than failed) and "timeout" mutants were detected
+DETECTED = ("killed", "timeout", "suspicious")
 
 
 def scratch_copy(dst: Path) -> None:
@@ -69,7 +74,9 @@ def scratch_copy(dst: Path) -> None:
 
 
 def configure(dst: Path, only: list[str], selection: list[str]) -> None:
-    """Replace the copy's ``[tool.mutmut]`` section by this package's."""
+    """Replace the copy's ``[tool.mutmut]`` section by this package's (test files that this
+    checkout does not have are left out)."""
+    selection = [a for a in selection if not a.startswith("tests/") or (dst / a).exists()]
     text = (dst / "pyproject.toml").read_text()
     text = re.sub(r"(?ms)^\[tool\.mutmut\]\n.*?(?=^\[|\Z)", "", text)
     text += ("\n[tool.mutmut]\n"
@@ -112,11 +119,11 @@ def run_package(name: str, sample: int, seed: int, children: int, show: bool) ->
         status = results(dst)
         got = {n: status.get(n, "not checked") for n in picked}
         shown = {n: mutmut(dst, "show", n) for n, s in got.items()
-                 if s not in ("killed", "timeout")} if show else {}
+                 if s not in DETECTED} if show else {}
     counts: dict[str, int] = {}
     for s in got.values():
         counts[s] = counts.get(s, 0) + 1
-    killed = counts.get("killed", 0) + counts.get("timeout", 0)
+    killed = sum(counts.get(k, 0) for k in DETECTED)
     return {"package": name, "files": only, "selection": selection, "mutants": len(names),
             "sampled": len(picked), "seed": seed, "counts": counts,
             "score": killed / len(picked), "seconds": time.perf_counter() - t0,
@@ -124,13 +131,14 @@ def run_package(name: str, sample: int, seed: int, children: int, show: bool) ->
 
 
 def table(reps: list[dict]) -> str:
-    rows = ["| package | mutants | sampled | killed | survived | no tests | timeout | score |",
-            "|---|---|---|---|---|---|---|---|"]
+    rows = ["| package | mutants | sampled | killed | timeout / suspicious | survived | "
+            "no tests | score |", "|---|---|---|---|---|---|---|---|"]
     for r in reps:
         c = r["counts"]
         rows.append(f"| {r['package']} | {r['mutants']} | {r['sampled']} | "
-                    f"{c.get('killed', 0)} | {c.get('survived', 0)} | {c.get('no tests', 0)} | "
-                    f"{c.get('timeout', 0)} | {100 * r['score']:.0f} % |")
+                    f"{c.get('killed', 0)} | {c.get('timeout', 0) + c.get('suspicious', 0)} | "
+                    f"{c.get('survived', 0)} | {c.get('no tests', 0)} | "
+                    f"{100 * r['score']:.0f} % |")
     return "\n".join(rows)
 
 

@@ -92,6 +92,7 @@ def test_rpc_gdal_keys_and_a_geotiff_round_trip(tmp_path):
     from orthorect.rpc.write import rpc_to_rasterio
 
     r = _rpc()
+    r.extra = {"err_bias": 1.5, "err_rand": 0.25}
     d = r.as_dict()
     assert set(d) == {"LINE_OFF", "SAMP_OFF", "LAT_OFF", "LONG_OFF", "HEIGHT_OFF", "LINE_SCALE",
                       "SAMP_SCALE", "LAT_SCALE", "LONG_SCALE", "HEIGHT_SCALE", "LINE_NUM_COEFF",
@@ -104,6 +105,7 @@ def test_rpc_gdal_keys_and_a_geotiff_round_trip(tmp_path):
         ds.write(np.zeros((1, 16, 16), np.uint8))
     with rasterio.open(path) as ds:
         rpcs = ds.rpcs
+    assert (rpcs.err_bias, rpcs.err_rand) == (1.5, 0.25)
     lon, lat, h = np.array([5.19, 5.21]), np.array([44.09, 44.12]), np.array([650.0, 800.0])
     pl, ps = r.project(lon, lat, h)
     with RPCTransformer(rpcs) as t:
@@ -142,3 +144,38 @@ def test_rpc_to_image_is_project(shape):
     np.testing.assert_array_equal(a[0], b[0])
     np.testing.assert_array_equal(a[1], b[1])
     assert a[0].shape == shape
+
+
+@pytest.mark.parametrize("fmt", ["geom", "json", "rpb", "txt"])
+def test_rpc_writers_and_readers_round_trip(tmp_path, fmt):
+    """Each of our RPC writers read back by its reader projects as the original (1e-9 px); the
+    JSON keeps an affine bias, the OSSIM keyword list states the image size it was given."""
+    from orthorect.rpc import read_text, write
+    from orthorect.rpc.gdal import write_ossim_geom
+    from orthorect.rpc.read import read_rpc_json
+
+    r = _rpc()
+    if fmt == "json":
+        r.bias = np.array([[0.5, 1e-4, -2e-4], [-0.25, 3e-4, 1e-4]])
+    path = tmp_path / {"geom": "x.geom", "json": "x.json", "rpb": "x.RPB",
+                       "txt": "x_RPC.TXT"}[fmt]
+    if fmt == "geom":
+        write_ossim_geom(r, path, 7000, 9000)
+        back = read_text.read_ossim_geom(path)
+        assert back.size == (7000, 9000)
+    elif fmt == "json":
+        write.write_rpc_json(r, path)
+        back = read_rpc_json(path)
+        np.testing.assert_array_equal(back.bias, r.bias)
+    elif fmt == "rpb":
+        write.write_rpb(r, path)
+        back = read_text.read_rpb(path)
+    else:
+        write.write_rpc_txt(r, path)
+        back = read_text.read_rpc_txt(path)
+    rng = np.random.default_rng(2)
+    lon, lat = 5.2 + rng.uniform(-0.04, 0.04, 20), 44.1 + rng.uniform(-0.03, 0.03, 20)
+    h = rng.uniform(100, 1200, 20)
+    a, b = r.project(lon, lat, h), back.project(lon, lat, h)
+    np.testing.assert_allclose(b[0], a[0], atol=1e-9)
+    np.testing.assert_allclose(b[1], a[1], atol=1e-9)
