@@ -4,6 +4,7 @@ outputs, missing folders, bad option values, signals, leftovers of killed runs."
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import signal
 import subprocess
@@ -162,15 +163,46 @@ def test_a_signal_stops_the_run_cleanly(simulated, tmp_path, sig, code):
         time.sleep(0.05)
     p.send_signal(sig)
     _, err = p.communicate(timeout=60)
-    # KNOWN DEFECT (issue 14 note): seen once in 4 fresh-clone runs, the run stops cleanly and
-    # says so, then GDAL's teardown at interpreter exit crashes ("CPLDestroyMutex: Error = 16",
-    # SIGSEGV) instead of exiting with `code`. Accepted here only with the clean stop before it.
-    crashed_at_exit = p.returncode == -signal.SIGSEGV and "CPLDestroyMutex" in err
-    assert p.returncode == code or crashed_at_exit, err
-    # (at interpreter exit pyopencl's finalisers may print "Exception ignored in ... __del__"
-    # noise after the run has ended cleanly; what the run itself printed has no traceback)
-    assert "Traceback" not in err.split("Exception ignored")[0] and "interrupted" in err
+    # the process ends with os._exit once cleaned up (cli.entry): no interpreter teardown, where
+    # GDAL's global mutexes once crashed it (SIGSEGV) and pyopencl's finalisers printed noise
+    assert p.returncode == code, err
+    assert "Traceback" not in err and "Exception ignored" not in err and "interrupted" in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_interrupted_batch_reports_what_finished(simulated, tmp_path):
+    """SIGINT once the first job's output is complete (its sidecar written: an event, not a
+    delay): exit 130, the report lists it ok and the others interrupted, without outputs."""
+    import json
+
+    from orthorect.batch.sidecar import sidecar_path
+
+    sim = simulated("zy3-nadir", seed=5, lines=900, samples=900)
+    man = tmp_path / "jobs.csv"
+    man.write_text("image,model,dem,out\n" + "".join(
+        f"{sim / 'image.tif'},{sim / 'truth.json'},{sim / 'dem.tif'},j{i}.tif\n"
+        for i in range(4)))
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, "-m", "orthorect.cli", "batch", str(man),
+                          "--out-dir", str(out), "--tile", "32", "--mode", "exact", "--quiet"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not sidecar_path(out / "j0.tif").exists():
+        assert p.poll() is None, p.communicate()
+        assert time.monotonic() - t0 < 180
+        time.sleep(0.02)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
+    rep = json.loads((out / "batch-report.json").read_text())
+    status = [j["status"] for j in rep["jobs"]]
+    assert status[0] == "ok" and "interrupted" in status, status
+    assert rep["totals"]["interrupted"] == status.count("interrupted")
+    for j, st in zip(rep["jobs"], status, strict=True):
+        assert (out / Path(j["out"]).name).exists() == (st == "ok"), j
+    assert not list(out.glob(".*.part-*"))
+    assert "interrupted" in (out / "batch-report.md").read_text()
 
 
 @pytest.mark.parametrize("out, words", [
@@ -297,16 +329,22 @@ def test_an_rpc_file_alone_invents_no_image_size(simulated, tmp_path):
     assert all(r.split(",")[2] for r in text.strip().splitlines()[1:])  # both located
 
 
-def test_a_sensor_crop_is_placed_by_its_offset(simulated, tmp_path):
+@pytest.mark.parametrize("kind", ["rpc", "rigorous"])
+def test_a_sensor_crop_is_placed_by_its_offset(simulated, tmp_path, kind):
     """A crop whose geotransform is a pure translation (its offset in the full sensor image,
-    no CRS), with the full image's RPC: placed where the full image's ortho has it."""
+    no CRS), with the full image's RPC or scene model: placed where the full image's ortho
+    has it."""
     import numpy as np
     import rasterio
     from affine import Affine
 
     sim = simulated("zy3-nadir", seed=2, lines=240, samples=200)
     rpb = tmp_path / "full.RPB"
-    assert _run("rpc-fit", sim / "truth.json", "--out", rpb)[0] == 0
+    if kind == "rpc":
+        assert _run("rpc-fit", sim / "truth.json", "--out", rpb)[0] == 0
+        model = ["--rpc", str(rpb)]
+    else:
+        model = ["--model", str(sim / "truth.json")]
     l0, s0, h, w = 60, 50, 120, 110
     with rasterio.open(sim / "image.tif") as ds:
         win = ds.read(window=((l0, l0 + h), (s0, s0 + w)))
@@ -314,15 +352,15 @@ def test_a_sensor_crop_is_placed_by_its_offset(simulated, tmp_path):
     prof.update(height=h, width=w, transform=Affine(1, 0, s0, 0, 1, l0), crs=None)
     with rasterio.open(tmp_path / "crop.tif", "w", **prof) as ds:
         ds.write(win)
-    res = CliRunner().invoke(main, ["ortho", str(tmp_path / "crop.tif"), "--rpc", str(rpb),
+    res = CliRunner().invoke(main, ["ortho", str(tmp_path / "crop.tif"), *model,
                                     "--dem", str(sim / "dem.tif"), "--out",
-                                    str(tmp_path / "c.tif"), "--quiet"])
+                                    str(tmp_path / "c.tif")])  # (-q: errors only)
     assert res.exit_code == 0, res.output
     assert f"line {l0}, sample {s0}" in res.output  # said once
     with rasterio.open(tmp_path / "c.tif") as c:
         bounds = [str(v) for v in c.bounds]
         crop = c.read(1).astype(float)
-    code, text = _run("ortho", sim / "image.tif", "--rpc", rpb, "--dem", sim / "dem.tif",
+    code, text = _run("ortho", sim / "image.tif", *model, "--dem", sim / "dem.tif",
                       "--out", tmp_path / "f.tif", "--bounds", *bounds, "--quiet")
     assert code == 0, text
     with rasterio.open(tmp_path / "f.tif") as f:
@@ -335,8 +373,133 @@ def test_a_sensor_crop_is_placed_by_its_offset(simulated, tmp_path):
     assert both.sum() > 0.5 * (crop > 0).sum()
     assert np.median(np.abs(crop - full)[both]) == 0 and np.mean(np.abs(crop - full)[both]) < 0.5
     # --image-offset 0 0: the old behaviour, the crop put where the full image's corner is
-    code, text = _run("ortho", tmp_path / "crop.tif", "--rpc", rpb, "--dem", sim / "dem.tif",
+    code, text = _run("ortho", tmp_path / "crop.tif", *model, "--dem", sim / "dem.tif",
                       "--out", tmp_path / "z.tif", "--image-offset", "0", "0", "--quiet")
+    if kind == "rigorous":  # a scene file states its image's size: this is not that image
+        _one_line_error(code, text, 2, "120 lines x 110 samples", "--image-offset")
+        return
     assert code == 0, text
     with rasterio.open(tmp_path / "z.tif") as z:
         assert z.bounds != c.bounds
+
+
+def _dem_variants(sim: Path, tmp: Path) -> dict[str, Path]:
+    """The scene's DEM with a 10 x 10 hole, cut to its west 2/3, and each with 300 m written
+    by hand where the other has no value (the truth of --dem-fill 300)."""
+    import rasterio
+
+    with rasterio.open(sim / "dem.tif") as s:
+        prof, z = s.profile, s.read(1)
+    ny, nx = z.shape
+    cut = nx * 2 // 3
+    holes, by_hand = z.copy(), z.copy()
+    holes[20:30, 20:30] = prof["nodata"]
+    by_hand[20:30, 20:30] = 300.0
+    ends = by_hand.copy()
+    ends[:, cut:] = 300.0
+    half = holes[:, :cut]
+    out = {}
+    for name, arr in [("holes", holes), ("holes_by_hand", by_hand), ("ends_by_hand", ends),
+                      ("half", half)]:
+        p = dict(prof, width=arr.shape[1])
+        out[name] = tmp / f"dem_{name}.tif"
+        with rasterio.open(out[name], "w", **p) as d:
+            d.write(arr, 1)
+    return out
+
+
+def test_dem_holes_are_counted_and_dem_fill_fills_holes_and_ends(simulated, tmp_path):
+    import numpy as np
+    import rasterio
+
+    sim = simulated("zy3-nadir", seed=3, lines=300, samples=300)
+    dems = _dem_variants(sim, tmp_path)
+    # (not --quiet: that is errors only, and these are warnings)
+    base = ["ortho", sim / "image.tif", "--model", sim / "truth.json"]
+    code, text = _run(*base, "--dem", dems["holes_by_hand"], "--out", tmp_path / "ref.tif")
+    assert code == 0 and "without a height" not in text, text
+    code, text = _run(*base, "--dem", dems["holes"], "--out", tmp_path / "f.tif",
+                      "--dem-fill", "300", "--report", tmp_path / "f.json")
+    assert code == 0 and "100 DEM holes" in text, text
+    with rasterio.open(tmp_path / "ref.tif") as a, rasterio.open(tmp_path / "f.tif") as b:
+        assert np.array_equal(a.read(), b.read())
+        assert json.loads(b.tags()["ORTHORECT"])["dem_filled_cells"] == 100
+    # the DEM's east third missing: refused, the message says what to do ...
+    code, text = _run(*base, "--dem", dems["half"], "--out", tmp_path / "h.tif")
+    assert code == 1 and "100 DEM cells without a height" in text and "--dem-fill" in text
+    assert not (tmp_path / "h.tif").exists()
+    # ... and --dem-fill gives the same ortho as the DEM with 300 m written there by hand
+    code, text = _run(*base, "--dem", dems["ends_by_hand"], "--out", tmp_path / "e_ref.tif")
+    assert code == 0, text
+    code, text = _run(*base, "--dem", dems["half"], "--out", tmp_path / "e.tif",
+                      "--dem-fill", "300")
+    assert code == 0 and "cells beyond its ends" in text, text
+    with rasterio.open(tmp_path / "e_ref.tif") as a, rasterio.open(tmp_path / "e.tif") as b:
+        assert a.transform == b.transform and a.shape == b.shape
+        assert np.array_equal(a.read(), b.read())
+
+
+def test_gdal_warnings_on_creation_options_are_said_once(scene, tmp_path):
+    from orthorect.io import raster
+
+    raster._SAID.clear()
+    _, cmd = scene
+    cmd = [c for c in cmd if c != "--quiet"]  # errors only: no warnings
+    code, text = _run(*cmd, "--out", tmp_path / "o.tif", "--co", "COMPRESS=FOO", "--cog")
+    assert code == 0, text
+    assert text.count("COMPRESS=FOO value not recognised") == 1, text
+    assert "Traceback" not in text
+
+
+@pytest.mark.needs_data("ventoux/left_image.geom", "ventoux/left_image.tif")
+def test_a_geom_states_its_image_size_and_a_wrong_image_is_refused(tmp_path):
+    """An OSSIM .geom states the image it describes (number_lines / number_samples): the
+    Ventoux crop given with it but its offset disabled is not that image (one line, the way
+    out named); with its offset it lies inside and runs."""
+    from conftest import shared_data
+
+    from orthorect.rpc.read import read_rpc
+
+    data = shared_data() / "ventoux"
+    assert read_rpc(data / "left_image.geom").size == (41801, 39182)
+    cmd = ["ortho", data / "left_image.tif", "--rpc", data / "left_image.geom", "--height",
+           "500", "--out", tmp_path / "o.tif", "--quiet"]
+    code, text = _run(*cmd, "--image-offset", "0", "0")
+    _one_line_error(code, text, 2, "500 lines x 500 samples", "41801 x 39182",
+                    "--image-offset")
+    assert not (tmp_path / "o.tif").exists()
+    code, text = _run(*cmd)
+    assert code == 0, text
+
+
+def test_a_fifo_is_refused_as_an_input_not_read_for_ever(scene, tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    out, _ = scene
+    for args in (["info", fifo], ["ortho", fifo, "--model", out / "truth.json", "--dem",
+                                  out / "dem.tif", "--out", tmp_path / "o.tif"],
+                 ["ortho", out / "image.tif", "--model", fifo, "--dem", out / "dem.tif",
+                  "--out", tmp_path / "o.tif"]):
+        code, text = _run(*args)
+        assert code == 2 and "is not a regular file" in text and "Traceback" not in text, text
+    assert not (tmp_path / "o.tif").exists()
+
+
+def test_refine_rpc_writes_its_report_twin_and_plot_and_refuses_robust(simulated, tmp_path):
+    sim = simulated("zy3-nadir", seed=4, lines=600, samples=500)
+    rpc = tmp_path / "m_RPC.TXT"
+    code, text = _run("rpc-fit", sim / "truth.json", "--dem", sim / "dem.tif", "--out", rpc)
+    assert code == 0, text
+    base = ["refine", rpc, "--rpc", "--gcps", sim / "gcps.csv", "--method", "affine"]
+    code, text = _run(*base, "--out", tmp_path / "r.json", "--report", tmp_path / "rep.json",
+                      "--plot", tmp_path / "p.png")
+    assert code == 0 and "nan" not in text, text
+    rep = json.loads((tmp_path / "rep.json").read_text())
+    after = rep["after"]["check"]
+    assert after["n"] == rep["check"]["n"] > 0
+    assert after["image_rmse_px"] == pytest.approx(rep["check_after_px"], rel=1e-9)
+    assert "check points, after" in (tmp_path / "rep.md").read_text()
+    assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    code, text = _run(*base, "--out", tmp_path / "r2.json", "--robust")
+    _one_line_error(code, text, 2, "--robust", "not affine")
+    assert not (tmp_path / "r2.json").exists()

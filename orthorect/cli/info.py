@@ -6,11 +6,11 @@ import json
 
 import click
 
-from .options import HEIGHT
+from .options import HEIGHT, InputFile
 
 
 @click.command()
-@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.argument("model", type=InputFile())
 @click.option("--height", default=0.0, show_default=True, type=HEIGHT,
               help="Reference height for the footprint and GSD (m, ellipsoidal).")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")

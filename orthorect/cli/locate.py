@@ -6,21 +6,21 @@ import sys
 
 import click
 
-from .options import HEIGHT, POSITIVE, check_paths, overwrite_option
+from .options import HEIGHT, POSITIVE, InputFile, check_paths, overwrite_option
 
 
 @click.command()
-@click.argument("model", type=click.Path(exists=True, dir_okay=False))
+@click.argument("model", type=InputFile())
 @click.option("--to", "to", required=True, type=click.Choice(["ground", "image"]),
               help="ground: line,sample -> lon,lat,height; image: lon,lat,height -> line,sample.")
-@click.option("--in", "inp", type=click.Path(exists=True, dir_okay=False, allow_dash=True),
+@click.option("--in", "inp", type=InputFile(allow_dash=True),
               default=None,
               help="Input CSV with a header line ('-' for standard input).")
 @click.option("--out", "out", type=click.Path(dir_okay=False, allow_dash=True), default="-",
               show_default=True, help="Output CSV ('-' for standard output).")
-@click.option("--dem", type=click.Path(exists=True, dir_okay=False), default=None,
+@click.option("--dem", type=InputFile(), default=None,
               help="Intersect with this DEM (ellipsoidal heights unless --geoid).")
-@click.option("--geoid", type=click.Path(exists=True, dir_okay=False), default=None,
+@click.option("--geoid", type=InputFile(), default=None,
               help="Geoid grid (.gtx or GeoTIFF): heights (CSV in and out, --height, the DEM) "
                    "are orthometric.")
 @click.option("--height", type=HEIGHT, default=None,
