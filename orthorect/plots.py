@@ -65,15 +65,21 @@ def read_small(path: str | os.PathLike, max_px: int = 1024, bands: int = 3
 def quicklook(raster: str | os.PathLike, png: str | os.PathLike, max_px: int = 1024) -> None:
     """A PNG of the raster, at most ``max_px`` a side: grey or RGB (the first three data
     bands), each band stretched between its 2nd and 98th percentiles, transparent where the
-    dataset mask says no value."""
-    plt = _pyplot()
+    dataset mask says no value. Written by GDAL's PNG driver (no matplotlib to load: ~1 s)."""
+    import warnings
+
+    import rasterio
+    import rasterio.errors
+
     v, valid, _ = read_small(raster, max_px)
-    rgb = np.stack([_stretch(b, valid) for b in v], axis=-1)
-    if rgb.shape[-1] == 1:
-        rgb = np.repeat(rgb, 3, axis=-1)
-    rgba = np.concatenate([rgb, valid[..., None].astype(np.float64)], axis=-1)
-    with atomic_path(png) as tmp:
-        plt.imsave(tmp, rgba, format="png")
+    rgb = [np.rint(_stretch(b, valid) * 255).astype(np.uint8) for b in v]
+    rgb = rgb * 3 if len(rgb) == 1 else rgb
+    bands = np.stack(rgb + [np.where(valid, 255, 0).astype(np.uint8)])
+    with atomic_path(png) as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)  # a picture
+        with rasterio.open(tmp, "w", driver="PNG", width=bands.shape[2],
+                           height=bands.shape[1], count=4, dtype="uint8") as dst:
+            dst.write(bands)
 
 
 def compare_plot(png: str | os.PathLike, ortho: str, reference: str, result: dict,

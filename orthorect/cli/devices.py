@@ -10,19 +10,21 @@ import click
 from .options import threads_option
 
 
-def device_rows() -> list[dict]:
+def device_rows(errors: list | None = None) -> list[dict]:
     """Every OpenCL device: its ``P:D`` index (what ``--device`` takes), platform and its
     version, name, type, OpenCL version, doubles, compute units, memory, and whether it is
     the one :func:`orthorect.engine.device.choose_device` picks (``--device`` /
-    ``ORTHORECT_DEVICE`` honoured)."""
+    ``ORTHORECT_DEVICE`` honoured); why none is chosen goes into ``errors``."""
     import pyopencl as cl
 
     from ..engine.device import DeviceError, choose_device
 
     try:
         chosen = choose_device(None)
-    except DeviceError:
+    except DeviceError as exc:
         chosen = None
+        if errors is not None:
+            errors.append(str(exc))
     try:
         platforms = cl.get_platforms()
     except cl.Error:  # no ICD at all: choose_device said so already
@@ -79,7 +81,8 @@ def devices(as_json: bool) -> None:
     geometry needs them), compute units, memory; '*' marks the one a run would choose
     (--device, then ORTHORECT_DEVICE, then the first GPU with doubles, then any device with
     doubles)."""
-    rows = device_rows()
+    errors: list[str] = []
+    rows = device_rows(errors)
     if as_json:
         click.echo(json.dumps(rows, indent=1))
         return
@@ -94,4 +97,4 @@ def devices(as_json: bool) -> None:
                    f"{r['global_mem_mib']} MiB, doubles {'yes' if r['doubles'] else 'no'}]")
         click.echo(f"        platform {r['platform_version']}; driver {r['driver']}")
     if not any(r["chosen"] for r in rows):
-        click.echo("no device supports double precision: orthorect cannot run here", err=True)
+        click.echo("no device would be chosen: " + (errors[0] if errors else "?"), err=True)
