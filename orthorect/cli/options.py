@@ -229,7 +229,8 @@ def ortho_values(v: dict) -> dict:
 def _set_verbosity(ctx: click.Context, param: click.Parameter, value):
     """``-q`` / ``-v`` / ``-vv``: the level of the ``orthorect`` loggers' messages on stderr
     (errors only / info / debug; warnings by default)."""
-    ctx.meta[f"orthorect.{param.name}"] = value
+    key = f"orthorect.{param.name}"  # the group's -v and the command's add up
+    ctx.meta[key] = max(ctx.meta.get(key) or 0, value or 0)
     quiet, verbose = ctx.meta.get("orthorect.quiet"), ctx.meta.get("orthorect.verbose") or 0
     level = (logging.ERROR if quiet else logging.DEBUG if verbose >= 2 else
              logging.INFO if verbose == 1 else logging.WARNING)
