@@ -10,13 +10,24 @@ def _fbm(rng: np.random.Generator, ny: int, nx: int, beta: float) -> np.ndarray:
     """Fractional-Brownian surface by spectral synthesis (power ∝ f^−beta), unit variance."""
     fy = np.fft.fftfreq(ny)[:, None]
     fx = np.fft.rfftfreq(nx)[None, :]
-    f = np.sqrt(fx * fx + fy * fy)
-    f[0, 0] = 1.0
-    amp = f ** (-beta / 2)
+    # (in place, one spectrum-sized array at a time: the values of
+    # amp * (normal + 1j * normal), the real parts drawn first)
+    amp = fx * fx + fy * fy
+    np.sqrt(amp, out=amp)
+    amp[0, 0] = 1.0
+    np.power(amp, -beta / 2, out=amp)
     amp[0, 0] = 0.0
-    spec = amp * (rng.normal(size=amp.shape) + 1j * rng.normal(size=amp.shape))
+    spec = np.empty(amp.shape, dtype=np.complex128)
+    spec.real = rng.normal(size=amp.shape)
+    spec.imag = rng.normal(size=amp.shape)
+    spec.real *= amp
+    spec.imag *= amp
+    del amp
     z = np.fft.irfft2(spec, s=(ny, nx))
-    return (z - z.mean()) / z.std()
+    del spec
+    z -= z.mean()
+    z /= z.std()
+    return z
 
 
 def grid_for(bounds: tuple[float, float, float, float], cell_m: float
@@ -52,9 +63,13 @@ def terrain(rng: np.random.Generator, ny: int, nx: int, relief: float,
 
 def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
     """A reference scene: fields, roads, buildings; float32 values in roughly 50-950."""
-    fields = _fbm(rng, ny, nx, 2.0)
+    img = _fbm(rng, ny, nx, 2.0)  # the fields
+    img *= 140.0
+    img += 480.0
     detail = _fbm(rng, ny, nx, 1.0)
-    img = 480 + 140 * fields + 40 * detail
+    detail *= 40.0
+    img += detail  # 480 + 140 fields + 40 detail, in place
+    del detail
     # roads: a few straight bright lines, drawn by blocks of rows (the same values as on
     # full-size coordinate grids, a fraction of the memory)
     xx = np.arange(nx, dtype=np.float64)[None, :]
