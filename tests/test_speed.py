@@ -162,3 +162,48 @@ def test_fused_types_and_runs():
     with pytest.raises(ValueError, match="the fused pass reads"):
         grid_resample(kern, cg, 8, 8, nodes, step, h0, dh, np.zeros((1, 4, 4), np.float64),
                       0, 0, 4, 4, 1, None, float("nan"))
+
+
+def _texture_direct(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
+    """The simulator's texture written plainly (full-size grids, out of place), as it was before
+    it was made to run by blocks and in place: the faster one must give the same values."""
+    def fbm(beta):
+        fy = np.fft.fftfreq(ny)[:, None]
+        fx = np.fft.rfftfreq(nx)[None, :]
+        f = np.sqrt(fx * fx + fy * fy)
+        f[0, 0] = 1.0
+        amp = f ** (-beta / 2)
+        amp[0, 0] = 0.0
+        spec = amp * (rng.normal(size=amp.shape) + 1j * rng.normal(size=amp.shape))
+        z = np.fft.irfft2(spec, s=(ny, nx))
+        return (z - z.mean()) / z.std()
+
+    fields = fbm(2.0)
+    detail = fbm(1.0)
+    img = 480 + 140 * fields + 40 * detail
+    yy, xx = np.mgrid[0:ny, 0:nx].astype(np.float64)
+    for _ in range(6):
+        ang = rng.uniform(0, np.pi)
+        off = rng.uniform(-0.4, 0.4) * min(nx, ny)
+        d = np.abs(np.cos(ang) * (xx - nx / 2) + np.sin(ang) * (yy - ny / 2) - off)
+        img = np.where(d < 2.0, 850.0, img)
+    for _ in range(max(10, nx * ny // 20000)):
+        cy, cx = rng.integers(0, ny), rng.integers(0, nx)
+        hy, hx = rng.integers(2, 12, size=2)
+        img[max(cy - hy, 0):cy + hy, max(cx - hx, 0):cx + hx] = rng.choice([120.0, 900.0])
+    k = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)
+    k /= k.sum()
+    img = np.apply_along_axis(lambda r: np.convolve(r, k, mode="same"), 1, img)
+    img = np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, img)
+    return np.clip(img, 0, 1023).astype(np.float32)
+
+
+@pytest.mark.parametrize("shape", [(97, 130), (1100, 260)])  # one block of rows, and two
+def test_texture_by_blocks_gives_the_same_values(shape):
+    from orthorect.simulate import terrain
+
+    got = terrain.texture(np.random.default_rng(11), *shape)
+    want = _texture_direct(np.random.default_rng(11), *shape)
+    assert got.dtype == np.float32 and got.shape == shape
+    assert np.array_equal(got, want)
+    assert np.ptp(got) > 300  # fields, roads and buildings are there
