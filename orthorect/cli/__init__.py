@@ -122,3 +122,4 @@ for _name, _cmd in [("simulate", simulate), ("info", info), ("locate", locate),
                     ("rpc-fit", rpc_fit), ("import", import_), ("batch", batch),
                     ("devices", devices), ("bench", bench)]:
     main.add_command(add_verbosity(_cmd), _name)
+add_verbosity(main)  # orthorect -v CMD as CMD -v
