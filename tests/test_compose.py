@@ -74,6 +74,9 @@ def test_los_fit_on_a_corrected_scene_lands_on_the_truth_and_composes(kind, seed
     assert before > 0.3  # the planted error is visible
     once = fit_los(nominal, g, "los-affine").scene
     twice = fit_los(once, g, "los-affine").scene
+    # the refined scene says how: the method and the control points it used, none rejected
+    assert once.extra["refined"] == {"method": "los-affine", "rejected": [],
+                                     "control_points": [str(i) for i in g.control.ids]}
     exp = np.stack([g.check.line, g.check.sample], axis=1)
     err1 = _shift_px(_at(once, g.check), exp)
     moved = _shift_px(_at(twice, g.check), _at(once, g.check))
@@ -148,6 +151,8 @@ def test_qde_fit_of_a_fitted_scene_composes(simulated, method):
         r2 = Q.fit_qde(once, g, method, use_nominal=nominal)
         assert r1.converged and r2.converged, (r1.message, r2.message)
         twice = Q.to_scene(r2, once)
+        assert twice.extra["qde"]["method"] == method
+        assert twice.extra["qde"]["control_points"] == [str(i) for i in g.control.ids]
         moved = _shift_px(_at(twice, g.check), _at(once, g.check))
         assert moved <= limit, (method, nominal, moved)
 

@@ -367,6 +367,25 @@ def test_needs_a_focal_plane_camera(simulated):
         Q.fit_qde(scene, read_gcps(out / "gcps.csv"))
 
 
+@pytest.mark.parametrize("method", ["qde-ls", "qde-ridge", "qde-ym"])
+def test_baselines_out_of_iterations_are_reported(noisy, method):
+    """A baseline stopped after one iteration is a result that did not converge (不收敛, the
+    iterations named), not an exception and not a fit."""
+    from orthorect.refine import baselines as B
+
+    scene, _, g = noisy
+    gk = spread_control(g, 13, scene.lines, SAMPLES)
+    how = Q.METHODS[method]
+    _, prob, init = Q.setup(scene, gk, how.parameters, False, how.min_points, method)
+    solve = {"qde-ls": B.solve_least_squares, "qde-ridge": B.solve_generalised_ridge,
+             "qde-ym": B.solve_quaternion_condition}[method]
+    sol = solve(prob, max_iter=1)
+    assert not sol.converged and sol.iterations == 1
+    assert sol.message.startswith(Q.NOT_CONVERGED) and "1 iteration" in sol.message
+    res = Q.make_result(method, prob, sol, init)
+    assert not res.converged and np.all(np.isnan(res.control_residuals))
+
+
 def test_non_convergence_is_reported_not_returned(noisy):
     scene, _, g = noisy
     gk = spread_control(g, 13, scene.lines, SAMPLES)
