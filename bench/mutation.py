@@ -101,7 +101,9 @@ def results(dst: Path) -> dict[str, str]:
     return dict(re.findall(r"^\s+(\S+__mutmut_\d+): (.+?)\s*$", out, flags=re.M))
 
 
-def run_package(name: str, sample: int, seed: int, children: int, show: bool) -> dict:
+def run_package(name: str, sample: int, seed: int, children: int, show: bool,
+                names_only: list[str] | None = None) -> dict:
+    """One package: its mutants generated, ``sample`` of them (or ``names_only``) run."""
     only, selection = PACKAGES[name]
     with tempfile.TemporaryDirectory(prefix=f"mutation-{name}-") as tmp:
         dst = Path(tmp)
@@ -113,9 +115,16 @@ def run_package(name: str, sample: int, seed: int, children: int, show: bool) ->
         names = sorted(results(dst))
         if not names:
             raise SystemExit(f"{name}: mutmut made no mutants:\n{log[-3000:]}")
-        picked = (sorted(random.Random(seed).sample(names, sample))
-                  if 0 < sample < len(names) else names)
-        mutmut(dst, "run", "--max-children", str(children), *picked)
+        if names_only is not None:
+            missing = sorted(set(names_only) - set(names))
+            if missing:  # the code changed since: those mutants are not made any more
+                print(f"{name}: {len(missing)} mutants not made any more: {missing[:3]}")
+            picked = sorted(set(names_only) & set(names))
+        else:
+            picked = (sorted(random.Random(seed).sample(names, sample))
+                      if 0 < sample < len(names) else names)
+        if picked:  # (no names would run every mutant)
+            mutmut(dst, "run", "--max-children", str(children), *picked)
         status = results(dst)
         got = {n: status.get(n, "not checked") for n in picked}
         shown = {n: mutmut(dst, "show", n) for n, s in got.items()
@@ -126,7 +135,7 @@ def run_package(name: str, sample: int, seed: int, children: int, show: bool) ->
     killed = sum(counts.get(k, 0) for k in DETECTED)
     return {"package": name, "files": only, "selection": selection, "mutants": len(names),
             "sampled": len(picked), "seed": seed, "counts": counts,
-            "score": killed / len(picked), "seconds": time.perf_counter() - t0,
+            "score": killed / max(1, len(picked)), "seconds": time.perf_counter() - t0,
             "status": got, "diffs": shown}
 
 
@@ -150,12 +159,29 @@ def main() -> int:
     ap.add_argument("--children", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("mutation-results.json"))
     ap.add_argument("--show", action="store_true", help="print the survivors' diffs")
+    ap.add_argument("--recheck", type=Path, help="a previous --out: run again only its "
+                    "mutants that were not detected (after new tests), the others kept")
     a = ap.parse_args()
     reps = []
+    before = {r["package"]: r for r in json.loads(a.recheck.read_text())} if a.recheck else {}
     for name in a.packages.split(","):
         if name not in PACKAGES:
             ap.error(f"unknown package {name!r} (one of {', '.join(PACKAGES)})")
-        rep = run_package(name, a.sample, a.seed, a.children, a.show)
+        if a.recheck and name not in before:
+            continue
+        if a.recheck:
+            old = before[name]
+            todo = [n for n, s in old["status"].items() if s not in DETECTED]
+            rep = run_package(name, 0, a.seed, a.children, a.show, names_only=todo)
+            status = dict(old["status"], **rep["status"])
+            counts: dict[str, int] = {}
+            for s in status.values():
+                counts[s] = counts.get(s, 0) + 1
+            rep.update(status=status, counts=counts, sampled=len(status), mutants=old["mutants"],
+                       score=sum(counts.get(k, 0) for k in DETECTED) / len(status),
+                       rechecked=len(todo), first_counts=old["counts"])
+        else:
+            rep = run_package(name, a.sample, a.seed, a.children, a.show)
         reps.append(rep)
         print(f"{name}: {rep['counts']} score {100 * rep['score']:.0f} % "
               f"({rep['seconds']:.0f} s)", flush=True)

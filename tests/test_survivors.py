@@ -179,3 +179,42 @@ def test_rpc_writers_and_readers_round_trip(tmp_path, fmt):
     a, b = r.project(lon, lat, h), back.project(lon, lat, h)
     np.testing.assert_allclose(b[0], a[0], atol=1e-9)
     np.testing.assert_allclose(b[1], a[1], atol=1e-9)
+
+
+@pytest.mark.parametrize("bad", [5, None, "0 1 2", [0.0] * 19 + [True]])
+def test_rpc_json_coefficients_not_a_list_of_numbers(tmp_path, bad):
+    """A JSON RPC whose coefficient entry is a number, null, a string or holds a boolean is
+    refused in one line naming the key (not a TypeError)."""
+    import json
+
+    from orthorect.rpc.model import RpcError
+    from orthorect.rpc.read import read_rpc_json
+    from orthorect.rpc.write import write_rpc_json
+
+    write_rpc_json(_rpc(), tmp_path / "ok.json")
+    d = json.loads((tmp_path / "ok.json").read_text())
+    d["coefficients"]["SAMP_NUM_COEFF"] = bad
+    (tmp_path / "bad.json").write_text(json.dumps(d))
+    with pytest.raises(RpcError, match="coefficients.SAMP_NUM_COEFF must be a list of 20"):
+        read_rpc_json(tmp_path / "bad.json")
+
+
+def test_device_choice_by_kind_and_name(monkeypatch):
+    """``--device cpu`` / ``gpu`` pick by the device's type whatever its name; a name matches
+    the platform's or the device's name (stand-in devices: the choice is pure bookkeeping)."""
+    import types
+
+    import pyopencl as cl
+
+    from orthorect.engine import device as dv
+
+    plat = types.SimpleNamespace(name="Vendor Platform")
+    cpu = types.SimpleNamespace(name="Model X", type=cl.device_type.CPU, double_fp_config=1)
+    gpu = types.SimpleNamespace(name="Model Y", type=cl.device_type.GPU, double_fp_config=1)
+    monkeypatch.setattr(dv, "_all_devices", lambda: [(0, 0, plat, cpu), (0, 1, plat, gpu)])
+    assert dv.choose_device("cpu") is cpu and dv.choose_device("CPU") is cpu
+    assert dv.choose_device("gpu") is gpu
+    assert dv.choose_device("model y") is gpu and dv.choose_device("vendor") is cpu
+    assert dv.choose_device("0:1") is gpu and dv.choose_device() is gpu  # a GPU by default
+    with pytest.raises(dv.DeviceError, match="no OpenCL device matches 'fpga'"):
+        dv.choose_device("fpga")
