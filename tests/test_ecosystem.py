@@ -480,3 +480,31 @@ def test_gcps_from_geojson_and_gdal(tmp_path):
                                                                     "coordinates": []}}]}))
     with pytest.raises(GcpError, match="p: lon is not a number"):
         read_gcps(bad)
+
+
+def test_te_grid_is_gdalwarp_s(tmp_path):
+    """--te without --tap: the grid gdalwarp -te -tr makes (its size and origin), for bounds
+    that are not multiples of the resolution."""
+    import shutil
+
+    from pyproj import CRS
+
+    from orthorect.ortho.plan import exact_grid
+
+    exe = shutil.which("gdalwarp")
+    assert exe, "gdalwarp (GDAL's command line) is needed"
+    src = tmp_path / "src.tif"
+    with rasterio.open(src, "w", driver="GTiff", width=64, height=64, count=1, dtype="uint8",
+                       crs="EPSG:32631", transform=rasterio.transform.Affine(
+                           5.0, 0.0, 599990.0, 0.0, -5.0, 5370100.0)) as ds:
+        ds.write(np.ones((1, 64, 64), np.uint8))
+    for te, res in (((600000.3, 5370000.7, 600100.9, 5370055.2), 2.5),
+                    ((600001.0, 5370001.0, 600131.0, 5370077.0), 3.0)):
+        out = tmp_path / "gw.tif"
+        subprocess.run([exe, "-q", "-overwrite", "-te", *map(str, te), "-tr", str(res),
+                        str(res), str(src), str(out)], check=True)
+        g = exact_grid(CRS.from_epsg(32631), te, res)
+        with rasterio.open(out) as ds:
+            assert (g.width, g.height) == (ds.width, ds.height)
+            assert (g.west, g.north) == pytest.approx((ds.transform.c, ds.transform.f),
+                                                      abs=1e-6)
