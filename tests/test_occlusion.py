@@ -168,6 +168,7 @@ def cities(tmp_path_factory):
         "aft": _scene(root, "aft", sensor="zy3-aft", seed=13, dem_crs="utm"),
         "roll": _scene(root, "roll", sensor="zy3-nadir", seed=14, roll=30.0, pitch=-12.0,
                        dem_crs="utm"),
+        "pitch": _scene(root, "pitch", sensor="zy3-nadir", seed=15, pitch=30.0),
     }
 
 
@@ -202,7 +203,7 @@ def _truth(scene, mask_path, n: int = 4000, seed: int = 0) -> dict:
 
 
 @pytest.mark.parametrize("name,mode", [("nadir", "grid"), ("fore", "grid"), ("aft", "exact"),
-                                       ("roll", "grid")])
+                                       ("roll", "grid"), ("pitch", "grid")])
 def test_mask_matches_first_hit_truth(cities, tmp_path, name, mode):
     scene = cities[name]
     opts = OrthoOptions(occlusion="mask", occlusion_mask=str(tmp_path / "m.tif"), mode=mode)
@@ -256,6 +257,28 @@ def test_nodata_mode_blanks_hidden_and_keeps_visible(cities, tmp_path):
     assert np.mean(nod[hidden] == outs["nodata"][2]) >= 0.99
     assert np.mean(nod[visible] == off[visible]) >= 0.99
     assert np.all(outs["nodata"][1][hidden] == 0)
+
+
+def test_alpha_band_and_cog_carry_the_mask(cities, tmp_path):
+    """With --dst-alpha the hidden pixels get alpha 0 (values kept); a COG keeps the dataset
+    mask of --occlusion mask."""
+    scene = cities["fore"]
+    model = open_model(model=str(scene / "truth.json"))
+    orthorectify(scene / "image.tif", model, scene / "dem.tif", tmp_path / "a.tif",
+                 OrthoOptions(occlusion="mask", dst_alpha=True,
+                              occlusion_mask=str(tmp_path / "m.tif")))
+    orthorectify(scene / "image.tif", model, scene / "dem.tif", tmp_path / "c.tif",
+                 OrthoOptions(occlusion="mask", cog=True))
+    with rasterio.open(tmp_path / "m.tif") as ds:
+        m = ds.read(1)
+    with rasterio.open(tmp_path / "a.tif") as ds:
+        assert ds.count == 2
+        alpha = ds.read(2)
+    with rasterio.open(tmp_path / "c.tif") as ds:
+        cmask = ds.read_masks(1)
+    assert (m == 1).sum() > 200
+    assert np.all(alpha[m == 1] == 0) and np.all(alpha[m == 0] > 0)
+    assert np.all(cmask[m == 1] == 0) and np.all(cmask[m == 0] == 255)
 
 
 def test_flat_surface_hides_nothing(cities, tmp_path):
