@@ -132,6 +132,29 @@ def scene_times(model, image: str | None = None, given: str | None = None
     return now, None, None, "processing time (none known)"
 
 
+def refine_accuracy(path: str | os.PathLike) -> dict:
+    """The measured accuracy of a refinement, from the JSON report ``orthorect refine
+    --report`` wrote: its method and its check points after refinement (count, planimetric
+    RMSE in m, image RMSE in px), as the Item's ``orthorect:`` fields. A file that is not such
+    a report is a usage error naming it."""
+    import json
+
+    from .errors import UsageError
+
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+        check = doc["after"]["check"]
+        out = {"refine_method": str(doc["method"]), "check_points": int(check.get("n", 0))}
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError, AttributeError
+            ) as exc:
+        raise UsageError(f"--refine-report {path}: not the JSON report of orthorect refine "
+                         f"({type(exc).__name__}: {exc})") from None
+    if out["check_points"]:
+        out["check_planimetric_rmse_m"] = check.get("planimetric_rmse_m")
+        out["check_image_rmse_px"] = check.get("image_rmse_px")
+    return out
+
+
 def ortho_item(out: str | os.PathLike, report: dict, model, item_path: str | os.PathLike,
                image: str | None = None, geoid: str | None = None, when: str | None = None,
                accuracy: dict | None = None):

@@ -376,9 +376,20 @@ def test_pictures(scene, tmp_path):
         rows.append(f"p{i},{a},{b},{x:.9f},{y:.9f},{z:.3f},{'control' if i % 2 else 'check'}")
     gcps.write_text("\n".join(rows) + "\n")
     res = _run("refine", s / "scene.json", "--gcps", gcps, "--method", "los-shift", "--out",
-               tmp_path / "r.json", "--plot", tmp_path / "r.png")
+               tmp_path / "r.json", "--plot", tmp_path / "r.png", "--report",
+               tmp_path / "rr.json")
     assert res.exit_code == 0, res.output
     assert mpimg.imread(tmp_path / "r.png").shape[1] >= 1000  # two panels
+    # the refined model's ortho: the refinement's check RMSE in its STAC Item
+    res = _run("ortho", s / "image.tif", "--model", tmp_path / "r.json", "--dem",
+               s / "dem.tif", "-o", tmp_path / "ro.tif", "--stac", tmp_path / "ro.json",
+               "--refine-report", tmp_path / "rr.json")
+    assert res.exit_code == 0, res.output
+    props = json.loads((tmp_path / "ro.json").read_text())["properties"]
+    check = json.loads((tmp_path / "rr.json").read_text())["after"]["check"]
+    assert props["orthorect:refine_method"] == "los-shift" and props[
+        "orthorect:check_points"] == check["n"] == 6
+    assert props["orthorect:check_planimetric_rmse_m"] == check["planimetric_rmse_m"]
 
 
 def test_batch_report_footprint_map(scene, tmp_path):

@@ -74,6 +74,10 @@ def _size(image: str) -> tuple[int, int]:
                    "pixels, datetime, projection, asset, provenance, grid error.")
 @click.option("--datetime", "when", default=None, metavar="ISO",
               help="--stac: the acquisition time, for models that have none (an RPC).")
+@click.option("--refine-report", "refine_report", default=None, type=InputFile(),
+              metavar="JSON",
+              help="--stac: the report of the refine run that made MODEL; its check points' "
+                   "RMSE goes into the Item.")
 @click.option("--quicklook", type=click.Path(dir_okay=False), default=None, metavar="PNG",
               help="Also write a quicklook of the ortho (PNG, at most 1024 px a side).")
 @limit_option("--max-output-mpx", 20000.0,
@@ -82,8 +86,8 @@ def _size(image: str) -> tuple[int, int]:
 @threads_option()
 @quiet_option()
 def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, occlusion_mask,
-          report, stac, when, quicklook, max_output_mpx, overwrite, quiet, **values
-          ) -> None:
+          report, stac, when, refine_report, quicklook, max_output_mpx, overwrite, quiet,
+          **values) -> None:
     """Orthorectify IMAGE with its rigorous MODEL onto DEM into a map-projected GeoTIFF.
 
     \b
@@ -99,18 +103,24 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
         raise click.UsageError("give exactly one of --model MODEL and --rpc [RPCFILE]")
     if (dem is None) == (height is None):
         raise click.UsageError("give exactly one of --dem DEM and --height H")
+    if (when or refine_report) and stac is None:
+        raise click.UsageError("--datetime and --refine-report are the STAC Item's: they go "
+                               "with --stac FILE")
     if when is not None:
         from ..stac import parse_time
 
-        if stac is None:
-            raise click.UsageError("--datetime is the STAC Item's: it goes with --stac FILE")
         if parse_time(when) is None:
             raise click.UsageError(f"--datetime {when!r}: not an ISO-8601 time "
                                    "(2013-08-05T10:42:19Z)")
+    accuracy = None
+    if refine_report is not None:
+        from ..stac import refine_accuracy
+
+        accuracy = refine_accuracy(refine_report)
     check_paths({"--out": out, "--report": report, "--occlusion-mask": occlusion_mask,
                  "--stac": stac, "--quicklook": quicklook},
                 {"IMAGE": image, "--model": model, "--rpc": None if rpc == "@image" else rpc,
-                 "--dem": dem, "--geoid": geoid}, overwrite)
+                 "--dem": dem, "--geoid": geoid, "--refine-report": refine_report}, overwrite)
     from ..open_model import model_for_image
 
     geomodel = model_for_image(open_model(model=model, rpc=rpc, image=image), image,
@@ -150,7 +160,7 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
         from ..stac import ortho_item, write_item
 
         write_item(ortho_item(out, rep, geomodel, stac, image=image, geoid=geoid_given,
-                              when=when), stac)
+                              when=when, accuracy=accuracy), stac)
     if quicklook:
         from ..plots import quicklook as draw
 
