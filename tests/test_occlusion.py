@@ -396,3 +396,22 @@ def test_batch_manifest_column():
     with pytest.raises(ValueError, match="off, mask, nodata"):
         OPTION_PARSERS["occlusion"]("yes")
     assert OrthoOptions.from_mapping({"occlusion": "mask"}).occlusion == "mask"
+
+
+def test_batch_job_with_an_occlusion_column(cities, tmp_path):
+    """A manifest row with ``occlusion nodata`` gives the bytes ``ortho --occlusion nodata``
+    writes."""
+    scene = cities["fore"]
+    man = tmp_path / "jobs.csv"
+    man.write_text("image,model,dem,out,occlusion\n"
+                   f"{scene / 'image.tif'},{scene / 'truth.json'},{scene / 'dem.tif'},b.tif,"
+                   "NoData\n")
+    r = CliRunner().invoke(main, ["batch", str(man), "--out-dir", str(tmp_path / "out"),
+                                  "--quiet"])
+    assert r.exit_code == 0, r.output
+    orthorectify(scene / "image.tif", open_model(model=str(scene / "truth.json")),
+                 scene / "dem.tif", tmp_path / "o.tif", OrthoOptions(occlusion="nodata"))
+    with rasterio.open(tmp_path / "out" / "b.tif") as a, rasterio.open(tmp_path / "o.tif") as b:
+        assert np.array_equal(a.read(), b.read())
+        assert json.loads(a.tags()["ORTHORECT"])["occlusion"] == "nodata"
+        assert a.tags()["ORTHORECT_HIDDEN_FRACTION"] == b.tags()["ORTHORECT_HIDDEN_FRACTION"]
