@@ -148,14 +148,11 @@ def residual_panels(png: str | os.PathLike, before, after, g, title: str) -> Non
     """Image residuals (projected minus measured, px) of the points ``g`` before and after a
     refinement, side by side on the same scale, with a 1 px key; control points red, check
     points blue (as seed 000 figs. 2-4 draw them)."""
-    from .refine.report import image_errors
+    from .refine.report import image_errors, plot_extent
 
     plt = _pyplot()
     eb, ea = image_errors(before, g), image_errors(after, g)
-    try:
-        lines, samples = float(after.lines), float(after.samples)
-    except Exception:  # noqa: BLE001 - an RPC file alone states no image size
-        lines, samples = float(np.max(g.line)) * 1.05 + 1, float(np.max(g.sample)) * 1.05 + 1
+    lines, samples = plot_extent(after, g)
     big = float(np.nanmax(np.abs(np.concatenate([eb, ea])))) if len(g.line) else 1.0
     # the largest residual drawn a tenth of the image wide (at least 1 px per px)
     per_px = max(0.1 * max(lines, samples) / max(big, 1e-9), 1.0)

@@ -77,41 +77,13 @@ def markdown_table(title: str, rep: dict) -> str:
     return "\n".join(rows) + "\n"
 
 
-def _extent(model: GeoModel, g: GcpSet) -> tuple[float, float]:
-    """(lines, samples) of the plot: the image's, or the points' when the model states no
-    size (an RPC file alone)."""
+def plot_extent(model: GeoModel, g: GcpSet) -> tuple[float, float]:
+    """(lines, samples) of a residual plot (:func:`orthorect.plots.residual_panels`): the
+    image's, or the points' when the model states no size (an RPC file alone)."""
     try:
         return float(model.lines), float(model.samples)
     except OrthorectError:
         return float(np.max(g.line)) * 1.05 + 1, float(np.max(g.sample)) * 1.05 + 1
-
-
-def residual_plot(path: str, model: GeoModel, g: GcpSet, title: str, scale: float = 50.0
-                  ) -> None:
-    """Residual vectors (E, N) at the points' image positions, as seed 000 figs. 2-4."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    enu = enu_errors(model, g)
-    fig, ax = plt.subplots(figsize=(6, 6))
-    ctrl = g.role == "control"
-    for sel, colour, label in ((ctrl, "tab:red", "control"), (~ctrl, "tab:blue", "check")):
-        if np.any(sel):
-            ax.quiver(g.sample[sel], g.line[sel], enu[sel, 0], -enu[sel, 1], color=colour,
-                      angles="xy", scale_units="xy", scale=1.0 / scale, label=label)
-            ax.plot(g.sample[sel], g.line[sel], ".", color=colour)
-    lines, samples = _extent(model, g)
-    ax.set_xlim(0, samples)
-    ax.set_ylim(lines, 0)
-    ax.set_xlabel("sample")
-    ax.set_ylabel("line")
-    ax.set_title(f"{title} (vectors x{scale:g})")
-    ax.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def dumps(rep: dict) -> str:
