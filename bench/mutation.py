@@ -54,7 +54,8 @@ PACKAGES: dict[str, tuple[list[str], list[str]]] = {
         "tests/test_compose.py", "tests/test_refine.py", "tests/test_qde.py",
         "-k", "not experiment_tables"]),
     "grid": (["orthorect/ortho/tiles.py", "orthorect/ortho/plan.py"], [
-        "tests/test_ortho.py", "-k", "reported or kernels_against or bad_inputs"]),
+        "tests/test_ortho.py", "tests/test_plan.py", "-k",
+        "reported or kernels_against or bad_inputs or test_plan"]),
 }
 #: "suspicious" (the tests errored rather than failed) and "timeout" mutants were detected
 DETECTED = ("killed", "timeout", "suspicious")
