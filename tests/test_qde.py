@@ -386,6 +386,19 @@ def test_baselines_out_of_iterations_are_reported(noisy, method):
     assert not res.converged and np.all(np.isnan(res.control_residuals))
 
 
+def test_a_singular_step_is_reported(noisy, monkeypatch):
+    """A Gauss-Newton step that cannot be solved (non-finite normal equations) ends the fit as
+    not converged, saying why."""
+    from orthorect.refine import qde_solvers
+
+    scene, _, g = noisy
+    gk = spread_control(g, 13, scene.lines, SAMPLES)
+    _, prob, _ = Q.setup(scene, gk, "w", False, 6, "qde")
+    monkeypatch.setattr(qde_solvers, "regularised_step", lambda *a: None)
+    sol = Q.solve_tikhonov_gcv(prob)
+    assert not sol.converged and sol.message == f"{Q.NOT_CONVERGED}: singular normal matrix"
+
+
 def test_non_convergence_is_reported_not_returned(noisy):
     scene, _, g = noisy
     gk = spread_control(g, 13, scene.lines, SAMPLES)
