@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from ..errors import OrthoError
 from ..geomodel import GeoModel
 from .device import Engine
 from .grids import CoarseGrids, Geodesy
@@ -134,8 +135,9 @@ def los_grid(model: GeoModel, geo: Geodesy, row0: int, col0: int, height: int, w
     ur, uc = (r2 - r1) / (h_hi - h_lo), (c2 - c1) / (h_hi - h_lo)
     good = ok & np.isfinite(ur) & np.isfinite(uc)
     if not np.any(good):
-        raise ValueError(f"{model.name}: no line of sight over the tile at row {row0}, "
-                         f"col {col0}")
+        raise OrthoError(f"{model.name}: --occlusion: no line of sight can be located over "
+                         f"the output tile at row {row0}, col {col0} (heights {h_lo:.0f} and "
+                         f"{h_hi:.0f} m)")
     ur = np.where(good, ur, ur[good].mean())
     uc = np.where(good, uc, uc[good].mean())
     return ur, uc
