@@ -415,3 +415,17 @@ def test_batch_job_with_an_occlusion_column(cities, tmp_path):
         assert np.array_equal(a.read(), b.read())
         assert json.loads(a.tags()["ORTHORECT"])["occlusion"] == "nodata"
         assert a.tags()["ORTHORECT_HIDDEN_FRACTION"] == b.tags()["ORTHORECT_HIDDEN_FRACTION"]
+
+
+def test_mask_does_not_depend_on_the_tiling(cities, tmp_path):
+    """Buildings outside a tile hide inside it: 48 px tiles give the 512 px tiles' mask."""
+    scene = cities["roll"]
+    model = open_model(model=str(scene / "truth.json"))
+    masks = []
+    for tile in (512, 48):
+        orthorectify(scene / "image.tif", model, scene / "dem.tif", tmp_path / f"o{tile}.tif",
+                     OrthoOptions(tile=tile, occlusion_mask=str(tmp_path / f"m{tile}.tif")))
+        with rasterio.open(tmp_path / f"m{tile}.tif") as ds:
+            masks.append(ds.read(1))
+    assert (masks[0] == 1).sum() > 1000
+    assert np.array_equal(masks[0], masks[1])
