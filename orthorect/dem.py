@@ -99,6 +99,16 @@ def _read_nan(ds, band: int) -> np.ndarray:
     return data
 
 
+def _strided_median(a: np.ndarray, cells: int = 1_000_000) -> float:
+    """Median ignoring NaN of ``a`` sampled with an even stride to about ``cells`` cells."""
+    import warnings
+
+    k = max(1, int(np.ceil(np.sqrt(a.size / cells))))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN: NaN
+        return float(np.nanmedian(a[::k, ::k]))
+
+
 def _nan_range(a: np.ndarray) -> tuple[float, float]:
     """(min, max) ignoring NaN, without copying ``a``; (nan, nan) when all NaN."""
     import warnings
@@ -160,6 +170,19 @@ class Dem:
     @property
     def source(self) -> str:
         return self.grid.source
+
+    @property
+    def median_height(self) -> float:
+        """The median of the DEM's values (its own datum), from at most ~10^6 cells evenly
+        strided over the grid (a full ``nanmedian`` of a 2 m DSM under a 10k scene took 7-11 s
+        of an ortho run); NaN when it has none."""
+        return _strided_median(self.grid.data)
+
+    @property
+    def median_ellipsoidal(self) -> float:
+        """:attr:`median_height` plus the geoid's median undulation when there is a geoid."""
+        h = self.median_height
+        return h + _strided_median(self.geoid.data) if self.geoid is not None else h
 
     def cell_window(self, lonlat_bounds: tuple[float, float, float, float], pad: int = 2
                     ) -> tuple[int, int, int, int]:

@@ -25,8 +25,9 @@ def worker_env(n_workers: int, pocl_threads: int | None) -> dict:
     """The environment of our LocalCluster's workers (one BLAS thread; ``pocl_threads``)."""
     env = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     if pocl_threads:
+        # the same variables as engine.device.set_threads (--threads in this process)
         env.update(POCL_MAX_PTHREAD_COUNT=str(pocl_threads),
-                   POCL_CPU_MAX_CU_COUNT=str(pocl_threads))
+                   POCL_CPU_MAX_CU_NUM=str(pocl_threads))
     return env
 
 

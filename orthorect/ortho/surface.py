@@ -26,7 +26,7 @@ def _footprint_bounds(model: GeoModel, dem: Dem, height: float
 def dem_holes(model: GeoModel, dem: Dem) -> int:
     """DEM cells without a height under the image's footprint (at the DEM's median height)."""
     z = dem.grid.data
-    h = float(np.nanmedian(z)) + (float(np.nanmedian(dem.geoid.data)) if dem.geoid else 0.0)
+    h = dem.median_ellipsoidal
     try:
         r0, r1, c0, c1 = dem.cell_window(_footprint_bounds(model, dem, h))
     except Exception:  # noqa: BLE001 - no footprint at that height: the plan says why
@@ -47,7 +47,7 @@ def prepare_surface(model: GeoModel, dem: Dem, fill: float | None) -> tuple[Dem,
                         "scene; their output pixels are nodata (--dem-fill H fills them)",
                         dem.source, holes)
         return dem, {"dem_holes": holes}
-    geoid = float(np.nanmedian(dem.geoid.data)) if dem.geoid is not None else 0.0
+    geoid = dem.median_ellipsoidal - dem.median_height
     out = dem.filled(float(fill), _footprint_bounds(model, dem, float(fill) + geoid))
     if out.filled_cells or out.added_cells:
         log.warning("--dem-fill %g: %d DEM holes and %d cells beyond its ends "

@@ -150,7 +150,7 @@ class Rpc(GeoModel):
         """Image border on the DEM: the height iterated from the DEM's median, 8 times (a
         border point on a steep slope may not converge the way :func:`localize_dem` asks)."""
         ll, ss = border_points(self.lines, self.samples, n)
-        h = np.full(ll.size, float(np.nanmedian(dem.grid.data)))
+        h = np.full(ll.size, dem.median_height)
         for _ in range(8):
             lon, lat = self.localize(ll, ss, h)
             hn = dem.sample(lon, lat)
@@ -242,7 +242,7 @@ def localize_dem(rpc: Rpc, line, sample, dem, tol_m: float = 1e-3, max_iter: int
     than ``tol_m`` (GDAL's RPC DEM iteration; it may not converge on steep slopes seen
     obliquely, where those points get NaN)."""
     line, sample = np.broadcast_arrays(np.asarray(line, float), np.asarray(sample, float))
-    h = np.full(line.shape, float(np.nanmedian(dem.grid.data)) if h0 is None else h0)
+    h = np.full(line.shape, dem.median_height if h0 is None else h0)
     done = np.zeros(line.shape, dtype=bool)
     lon = lat = None
     for _ in range(max_iter):
