@@ -59,6 +59,8 @@ PACKAGES: dict[str, tuple[list[str], list[str]]] = {
 }
 #: "suspicious" (the tests errored rather than failed) and "timeout" mutants were detected
 DETECTED = ("killed", "timeout", "suspicious")
+#: a mutant of a first run that a recheck no longer makes (its code changed): not counted
+GONE = "not made any more"
 
 
 def scratch_copy(dst: Path) -> None:
@@ -116,6 +118,7 @@ def run_package(name: str, sample: int, seed: int, children: int, show: bool,
         names = sorted(results(dst))
         if not names:
             raise SystemExit(f"{name}: mutmut made no mutants:\n{log[-3000:]}")
+        missing: list[str] = []
         if names_only is not None:
             missing = sorted(set(names_only) - set(names))
             if missing:  # the code changed since: those mutants are not made any more
@@ -128,8 +131,9 @@ def run_package(name: str, sample: int, seed: int, children: int, show: bool,
             mutmut(dst, "run", "--max-children", str(children), *picked)
         status = results(dst)
         got = {n: status.get(n, "not checked") for n in picked}
+        got.update({n: GONE for n in missing})
         shown = {n: mutmut(dst, "show", n) for n, s in got.items()
-                 if s not in DETECTED} if show else {}
+                 if s not in DETECTED and s != GONE} if show else {}
     counts: dict[str, int] = {}
     for s in got.values():
         counts[s] = counts.get(s, 0) + 1
@@ -178,8 +182,9 @@ def main() -> int:
             counts: dict[str, int] = {}
             for s in status.values():
                 counts[s] = counts.get(s, 0) + 1
-            rep.update(status=status, counts=counts, sampled=len(status), mutants=old["mutants"],
-                       score=sum(counts.get(k, 0) for k in DETECTED) / len(status),
+            counted = len(status) - counts.get(GONE, 0)
+            rep.update(status=status, counts=counts, sampled=counted, mutants=old["mutants"],
+                       score=sum(counts.get(k, 0) for k in DETECTED) / max(1, counted),
                        rechecked=len(todo), first_counts=old["counts"])
         else:
             rep = run_package(name, a.sample, a.seed, a.children, a.show)

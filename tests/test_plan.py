@@ -50,9 +50,13 @@ def test_bounds_outside_the_footprint_on_each_side_are_refused(scene):
     outside = [(e, cy - 10, e + 50, cy + 10), (w - 50, cy - 10, w, cy + 10),
                (cx - 10, n, cx + 10, n + 50), (cx - 10, s - 50, cx + 10, s),
                (w - 90, cy - 10, w - 40, cy + 10), (cx - 10, n + 40, cx + 10, n + 90)]
+    crs = scene[2]
+    says = (f"outside the scene, whose footprint spans x {w:.1f}..{e:.1f}, y {s:.1f}..{n:.1f} "
+            f"in {crs}")
     for b in outside:
-        with pytest.raises(OptionError, match="outside the scene, whose footprint spans"):
+        with pytest.raises(OptionError) as info:
             _plan(scene, bounds=b, res=2.0)
+        assert says in str(info.value), str(info.value)
     for b in [(e - 1, cy - 10, e + 50, cy + 10), (w - 50, cy - 10, w + 1, cy + 10),
               (cx - 10, n - 1, cx + 10, n + 50), (cx - 10, s - 50, cx + 10, s + 1)]:
         assert _plan(scene, bounds=b, res=2.0).width > 0

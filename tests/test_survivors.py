@@ -218,3 +218,21 @@ def test_device_choice_by_kind_and_name(monkeypatch):
     assert dv.choose_device("0:1") is gpu and dv.choose_device() is gpu  # a GPU by default
     with pytest.raises(dv.DeviceError, match="no OpenCL device matches 'fpga'"):
         dv.choose_device("fpga")
+
+
+def test_rpc_crop_up_to_the_image_edges():
+    """A crop may reach the last line and sample (the whole image is a crop of itself) and not
+    one pixel further; the crop's pixel (0, 0) is the full image's (line0, sample0)."""
+    from orthorect.rpc.model import RpcError
+
+    r = _rpc().with_size(100, 80)
+    whole = r.crop(0, 0, 100, 80)
+    assert whole.size == (100, 80)
+    part = r.crop(40, 30, 60, 50)
+    lon, lat, h = np.array([5.2]), np.array([44.1]), np.array([700.0])
+    (fl, fs), (cl, cs) = r.project(lon, lat, h), part.project(lon, lat, h)
+    assert float(fl[0] - cl[0]) == pytest.approx(40.0, abs=1e-9)
+    assert float(fs[0] - cs[0]) == pytest.approx(30.0, abs=1e-9)
+    for bad in [(1, 0, 100, 80), (0, 1, 100, 80), (-1, 0, 10, 10), (41, 30, 60, 50)]:
+        with pytest.raises(RpcError, match="is not inside its 100 x 80 image"):
+            r.crop(*bad)
