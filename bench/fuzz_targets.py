@@ -318,10 +318,11 @@ def _dimap_v2(rpc) -> str:
     d = rpc.as_dict()
     d["LINE_OFF"] += 1.0
     d["SAMP_OFF"] += 1.0
-    coef = "".join(f"<{k}_{i + 1}>{v!r}</{k}_{i + 1}>\n" for k in ("LINE_NUM_COEFF",
+    # plain floats: numpy 2 writes a numpy scalar's repr as "np.float64(...)"
+    coef = "".join(f"<{k}_{i + 1}>{float(v)!r}</{k}_{i + 1}>\n" for k in ("LINE_NUM_COEFF",
                    "LINE_DEN_COEFF", "SAMP_NUM_COEFF", "SAMP_DEN_COEFF")
                    for i, v in enumerate(d[k]))
-    val = "".join(f"<{k}>{d[k]!r}</{k}>\n" for k in ("LONG_SCALE", "LONG_OFF", "LAT_SCALE",
+    val = "".join(f"<{k}>{float(d[k])!r}</{k}>\n" for k in ("LONG_SCALE", "LONG_OFF", "LAT_SCALE",
                   "LAT_OFF", "HEIGHT_SCALE", "HEIGHT_OFF", "SAMP_SCALE", "SAMP_OFF",
                   "LINE_SCALE", "LINE_OFF"))
     return ('<?xml version="1.0" encoding="UTF-8"?>\n<Dimap_Document>\n<Metadata_Identification>'
@@ -336,9 +337,10 @@ def _digitalglobe(rpc) -> str:
     from orthorect.rpc.parse import DG_NAMES
 
     d = rpc.as_dict()
-    vals = "".join(f"<{DG_NAMES[k]}>{d[k]!r}</{DG_NAMES[k]}>\n" for k in d
+    vals = "".join(f"<{DG_NAMES[k]}>{float(d[k])!r}</{DG_NAMES[k]}>\n" for k in d
                    if not k.endswith("COEFF"))
-    lists = "".join(f"<{DG_NAMES[k]}List><{DG_NAMES[k]}>{' '.join(map(repr, d[k]))}"
+    lists = "".join(f"<{DG_NAMES[k]}List><{DG_NAMES[k]}>"
+                    f"{' '.join(repr(float(v)) for v in d[k])}"
                     f"</{DG_NAMES[k]}></{DG_NAMES[k]}List>\n" for k in d if k.endswith("COEFF"))
     return ('<?xml version="1.0" encoding="UTF-8"?>\n<isd>\n<RPB>\n<SATID>WV02</SATID>\n'
             '<SPECID>RPC00B</SPECID>\n<IMAGE>\n<ERRBIAS>1.5</ERRBIAS>\n<ERRRAND>0.2</ERRRAND>\n'
