@@ -1,9 +1,36 @@
 """Compare an orthoimage with a georeferenced reference: geometric shift and PSNR.
 
 The reference is resampled onto the ortho's grid with rasterio (GDAL's warper, bilinear), then
-the shift between the two is measured by phase correlation: the integer peak of the normalised
-cross-power spectrum, then a weighted least-squares plane fit of its phase at low frequencies
-(accurate to a few thousandths of a pixel for a pure translation).
+the shift between the two is measured by phase correlation (Kuglin & Hines 1975; the sub-pixel
+part after Stone et al. 2001, a weighted plane fit of the cross-power spectrum's phase): the
+integer peak of the cross-correlation of the Hann-windowed images, then a weighted
+least-squares plane fit of the phase at low frequencies. PSNR is scikit-image's
+(``skimage.metrics.peak_signal_noise_ratio``, the same formula to rounding) over the pixels
+valid in both.
+
+Why not ``skimage.registration.phase_cross_correlation`` for the shift (measured with
+``bench/phase_correlation.py``: 256 x 256 px, 30 pairs per row of analytic non-periodic
+textures, each shifted by a known uniform (-3, 3) px in both axes, Gaussian noise of the given
+fraction of the image's standard deviation added to each; RMS of the shift error in px,
+``upsample_factor=100``)::
+
+    texture          noise  ours    skimage  skimage, Hann window + normalization=None
+    flat 0.02-0.3/px 0      0.0021  1.85     0.0037  (its 1/100 px step)
+    flat 0.02-0.3/px 0.05   0.0036  1.01     0.0039
+    flat 0.02-0.3/px 0.2    0.0109  0.38     0.0056
+    1/f 0.005-0.3/px 0      0.152   2.44     0.128
+    1/f 0.005-0.3/px 0.05   0.152   2.43     0.131
+    1/f 0.005-0.3/px 0.2    0.156   2.42     0.234
+
+scikit-image as its documentation calls it (no window, phase normalisation) is misled by the
+images' borders (0.4-2.4 px). Given our window and no normalisation it is close: better in three
+rows (by 0.005-0.025 px), worse in three (by 0.0003-0.08 px), and never finer than its 1/100 px
+step, where the plane fit has no step (0.002 px on clean pairs). Ours is kept, as the faster
+(15-19 ms a pair against 21-79 ms, a loaded 2-core machine) and the more exact on clean
+texture. The same table found our integer peak, then taken from the *normalised* (phase-only)
+spectrum, wrong on noisy 1/f pairs (8.6 px RMS at noise 0.05, 16 px at 0.2: the whitening
+lifts the noise): the peak is now the plain cross-correlation's (the 1/f rows above; the flat
+rows within 0.0013 px of before).
 """
 
 from __future__ import annotations
@@ -55,7 +82,9 @@ def phase_correlation(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> tuple[f
     win = np.outer(np.hanning(a.shape[0]), np.hanning(a.shape[1]))
     fa, fb = np.fft.fft2(a * win), np.fft.fft2(b * win)
     cross = fa * np.conj(fb)
-    r = np.fft.ifft2(cross / np.maximum(np.abs(cross), 1e-12)).real
+    # the integer peak of the plain cross-correlation: the phase-only one (cross / |cross|)
+    # whitens the noise too and loses the peak in noisy low-contrast pairs (module docstring)
+    r = np.fft.ifft2(cross).real
     iy, ix = np.unravel_index(np.argmax(r), r.shape)
     iy = iy - r.shape[0] if iy > r.shape[0] // 2 else iy
     ix = ix - r.shape[1] if ix > r.shape[1] // 2 else ix
@@ -74,11 +103,16 @@ def phase_correlation(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> tuple[f
 
 
 def psnr(a: np.ndarray, b: np.ndarray, mask: np.ndarray, peak: float | None = None) -> float:
-    """Peak signal-to-noise ratio (dB) over the mask; peak = the reference's range."""
-    d = (a - b)[mask]
-    peak = peak if peak is not None else float(np.ptp(b[mask]))
-    mse = float(np.mean(d * d))
-    return float("inf") if mse == 0 else 10 * np.log10(peak * peak / mse)
+    """Peak signal-to-noise ratio (dB) of ``a`` against the reference ``b`` over the mask:
+    ``10 log10(peak^2 / MSE)``, peak = the reference's range (scikit-image's
+    ``peak_signal_noise_ratio`` with that ``data_range``); equal images: infinity."""
+    from skimage.metrics import peak_signal_noise_ratio
+
+    x, ref = a[mask], b[mask]
+    peak = peak if peak is not None else float(np.ptp(ref))
+    if np.array_equal(x, ref):
+        return float("inf")
+    return float(peak_signal_noise_ratio(ref, x, data_range=peak))
 
 
 def compare(ortho: str, reference: str) -> dict:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import UsageError
+from ..ortho.options import OptionError, check_together
 from .values import OPTION_PARSERS, ORTHO_DEFAULTS
 
 PATH_KEYS = ("image", "model", "rpc", "dem", "geoid", "out")
@@ -112,7 +113,12 @@ def build_job(row: dict, where: str, base: Path, out_dir: Path | None, defaults:
             try:
                 options[key] = parse(vals[key])
             except ValueError as exc:
-                err(key, str(exc))
+                err(key, getattr(exc, "detail", str(exc)))
+    if not errs:
+        try:  # the rules between options (ortho/options.py): nodata of the type, COG tiles
+            check_together(options)
+        except OptionError as exc:
+            err(exc.key or "nodata", exc.detail)
     if errs:
         return None, errs
     job_id = str(vals.get("id") or (os.path.relpath(paths["out"], out_dir) if out_dir

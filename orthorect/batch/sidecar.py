@@ -130,4 +130,26 @@ def check_complete(job: Job | dict) -> tuple[bool, str, dict | None]:
         return False, f"output shape {shape} differs from the record {rec.get('shape')}", None
     if rec.get("sha256") != sha256_file(out):
         return False, "output content differs from the record (SHA-256)", None
+    if (j.get("options") or {}).get("stac"):
+        why = _stac_missing(out)
+        if why:
+            return False, why, None
     return True, "complete", doc
+
+
+def _stac_missing(out: Path) -> str | None:
+    """Why the STAC Item a job asked for (``stac``) is not beside its output, or None: it
+    exists, is a JSON Feature and its data asset names the output."""
+    from ..stac import stac_path
+
+    path = stac_path(out)
+    try:
+        item = json.loads(path.read_text(encoding="utf-8"))
+        href = item["assets"]["data"]["href"]
+    except OSError:
+        return f"no STAC Item {path.name} (the job asks for one)"
+    except (ValueError, KeyError, TypeError):
+        return f"STAC Item {path.name} is not an Item of the output"
+    if item.get("type") != "Feature" or (path.parent / href).resolve() != out.resolve():
+        return f"STAC Item {path.name} is not an Item of the output"
+    return None

@@ -11,19 +11,26 @@ import click
 from ..ortho.options import (
     DEM_RESAMPLING,
     DTYPES,
+    HEIGHTS,
     MODES,
     RESAMPLING,
     RESAMPLING_ALIASES,
+    TILE_RANGE,
+    OrthoOptions,
+    check_together,
+    check_value,
     parse_creation_options,
+    parse_number,
+    parse_value,
 )
 from ..progress import ProgressBar
 
-#: heights of the ground (m) an option may give: ``orthorect.gcps.HEIGHT_RANGE`` (the Dead Sea
-#: shore to above Everest, with room), and the largest image
-#: (``orthorect.scene.limits.MAX_LINES`` / ``MAX_SAMPLES``); named here so that the command line
-#: starts without numpy (a test holds them equal)
-HEIGHTS = (-1000.0, 10000.0)
+#: the largest image (``orthorect.scene.limits.MAX_LINES`` / ``MAX_SAMPLES``); named here so
+#: that the command line starts without numpy (a test holds them equal, and ``HEIGHTS``, from
+#: ortho/options.py, equal to ``orthorect.gcps.HEIGHT_RANGE``)
 MAX_LINES, MAX_SAMPLES = 10_000_000, 1_000_000
+#: the ortho defaults (the command line's are OrthoOptions', not literals of their own)
+ORTHO_DEFAULTS = OrthoOptions().by_name()
 
 
 class InputFile(click.Path):
@@ -78,6 +85,34 @@ class Finite(click.ParamType):
         return f"Finite({self.lo}, {self.hi})"
 
 
+class OrthoValue(click.ParamType):
+    """An ortho option's value: parsed only (text -> number, canonical names) by
+    :func:`orthorect.ortho.options.parse_value`; its rules are the options' own
+    (:func:`~orthorect.ortho.options.check_value`, applied by :func:`ortho_values`), so that
+    ``ortho``, ``batch`` and a manifest cell say the same of a bad value."""
+
+    def __init__(self, key: str, metavar: str | None = None, element: bool = False):
+        self.key, self.metavar, self.name, self.element = key, metavar, key, element
+
+    def convert(self, value, param, ctx):
+        if value is None or not isinstance(value, str):
+            return value  # a default, already a value
+        name = param.opts[0] if param is not None and param.opts else None
+        if self.element:  # one number of --bounds W S E N / --tr XRES YRES
+            return parse_number(self.key, value, name)
+        return parse_value(self.key, value, name)
+
+    def get_metavar(self, param, ctx=None) -> str | None:
+        return self.metavar
+
+    def __repr__(self) -> str:
+        return f"OrthoValue({self.key!r})"
+
+
+def _choices(*names) -> str:
+    return "[" + "|".join(n for group in names for n in group) + "]"
+
+
 #: a positive finite number (``--res``, ``--tolerance``, ``--max-error`` ...)
 POSITIVE = Finite(0.0, lo_open=True)
 #: a height of the ground (m)
@@ -115,67 +150,68 @@ def ortho_options(defaults: bool = True):
     (``gdalwarp -r -tr -te -tap -ot -dstalpha``) beside ours. :func:`ortho_values` turns the
     parsed values into the options by their manifest names."""
 
-    def d(value):
-        return value if defaults else None
+    def d(key: str):
+        return ORTHO_DEFAULTS[key] if defaults else None
 
     def h(text: str) -> str:  # batch: the value every job takes unless its row says otherwise
         return text if defaults else "For every job without its own value: " + text
 
     opts = [
-        click.option("--crs", default=d("utm"), show_default=defaults,
+        click.option("--crs", default=d("crs"), show_default=defaults,
                      help=h("Output CRS: utm (zone of the scene centre) or anything pyproj "
                           "parses.")),
-        click.option("--res", type=POSITIVE, default=None,
+        click.option("--res", type=OrthoValue("res", "FLOAT"), default=None,
                      help=h("Output resolution in CRS units (default: the GSD, rounded).")),
-        click.option("--tr", type=POSITIVE, nargs=2, default=None, metavar="XRES YRES",
+        click.option("--tr", type=OrthoValue("res", element=True), nargs=2, default=None,
+                     metavar="XRES YRES",
                      help=h("As gdalwarp -tr: the resolution (square pixels: XRES = YRES).")),
-        click.option("--bounds", type=Finite(), nargs=4, default=None, metavar="W S E N",
+        click.option("--bounds", type=OrthoValue("bounds", element=True), nargs=4, default=None,
+                     metavar="W S E N",
                      help=h("Output bounds in the output CRS, snapped outward to multiples of "
                           "the resolution (as gdalwarp -te -tap; default: the footprint on "
                           "the DEM, snapped).")),
-        click.option("--te", type=Finite(), nargs=4, default=None, metavar="W S E N",
+        click.option("--te", type=OrthoValue("bounds", element=True), nargs=4, default=None,
+                     metavar="W S E N",
                      help=h("Exact output bounds, as gdalwarp -te: the grid starts at W N, "
                           "round((E-W)/res) pixels across; snapped with --tap.")),
         click.option("--tap", is_flag=True, default=None,
                      help=h("Target-aligned pixels: --te snapped outward to multiples of the "
                           "resolution (what --bounds and the default footprint do).")),
-        click.option("-r", "--resampling", default=d("bilinear"), show_default=defaults,
-                     type=click.Choice(list(RESAMPLING) + list(RESAMPLING_ALIASES),
-                                       case_sensitive=False),
+        click.option("-r", "--resampling", default=d("resampling"), show_default=defaults,
+                     type=OrthoValue("resampling", _choices(RESAMPLING, RESAMPLING_ALIASES)),
                      help=h("Resampling of the image (near = nearest, cubic = bicubic: Keys "
                           "a = -0.5; lanczos: Lanczos-3).")),
         click.option("-ot", "--dtype", default=None, metavar="TYPE",
-                     type=click.Choice(list(DTYPES) + [n for n in DTYPES.values()
-                                                       if n not in map(str.lower, DTYPES)],
-                                       case_sensitive=False),
+                     type=OrthoValue("dtype", "TYPE"),
                      help=h("Output type, as gdalwarp -ot: " + ", ".join(DTYPES) + " (or "
                           "numpy's names; default: the image's); integers clip to their "
                           "range.")),
         click.option("--dst-alpha", is_flag=True, default=None,
                      help=h("An alpha band (255, or the type's largest value, where valid) "
                           "instead of nodata; an image's own alpha band is kept as one.")),
-        click.option("--mode", default=d("grid"), show_default=defaults,
-                     type=click.Choice(list(MODES)),
+        click.option("--mode", default=d("mode"), show_default=defaults,
+                     type=OrthoValue("mode", _choices(MODES)),
                      help=h("grid: 3-D inverse grid with a measured error; exact: the exact "
                           "inverse per pixel.")),
-        click.option("--tolerance", default=d(0.01), show_default=defaults, type=POSITIVE,
+        click.option("--tolerance", default=d("tolerance"), show_default=defaults,
+                     type=OrthoValue("tolerance", "FLOAT"),
                      help=h("Grid mode: largest interpolation error allowed (px), measured per "
                           "tile.")),
-        click.option("--nodata", type=float, default=None,
+        click.option("--nodata", type=OrthoValue("nodata", "FLOAT"), default=None,
                      help=h("Output nodata (default 0 for integers, NaN for floats).")),
         click.option("--co", "co", multiple=True, metavar="KEY=VALUE",
                      help=h("GeoTIFF creation option (repeatable), e.g. --co COMPRESS=DEFLATE.")),
         click.option("--cog", is_flag=True, default=False if defaults else None,
                      help=h("Write a Cloud Optimized GeoTIFF.")),
-        click.option("--tile", default=d(512), show_default=defaults,
-                     type=click.IntRange(16, 4096),
+        click.option("--tile", default=d("tile"), show_default=defaults,
+                     type=OrthoValue("tile", "{}..{}".format(*TILE_RANGE)),
                      help=h("Output tile size (px); with --cog also the COG's block size.")),
-        click.option("--dem-resampling", default=d("bilinear"), show_default=defaults,
-                     type=click.Choice(list(DEM_RESAMPLING))),
+        click.option("--dem-resampling", default=d("dem-resampling"), show_default=defaults,
+                     type=OrthoValue("dem-resampling", _choices(DEM_RESAMPLING))),
         click.option("--device", default=None,
                      help=h("OpenCL device: P:D or a name substring (default: "
                           "ORTHORECT_DEVICE).")),
-        click.option("--dem-fill", type=HEIGHT, default=None, metavar="H",
+        click.option("--dem-fill", type=OrthoValue("dem-fill", "H"), default=None,
                      help=h("Height (m, in the DEM's datum) where the DEM has holes or ends "
                           "(default: those pixels are nodata, counted and said).")),
     ]
@@ -199,20 +235,22 @@ def ortho_values(v: dict) -> dict:
     """The ortho options by their manifest names (what ``OrthoOptions.from_mapping`` and the
     batch defaults take) from the values :func:`ortho_options` parsed, those given only:
     ``--tr X X`` is ``res``, ``--te`` is ``bounds`` exactly (``tap`` false unless ``--tap``),
-    ``--co`` items a dict. Disagreeing options are a usage error."""
+    ``--co`` items a dict. Each value is held to its rule here, before any work
+    (:func:`~orthorect.ortho.options.check_value`, the manifest's and the library's);
+    disagreeing options are a usage error."""
     from ..errors import UsageError
 
     out = {_ORTHO_NAMES[k]: v[k] for k in _ORTHO_NAMES if v.get(k) is not None}
     res, tr = v.get("res"), v.get("tr")
     if tr:
-        x, y = tr
+        x, y = (check_value("res", t, "--tr") for t in tr)
         if abs(x - y) > 1e-9 * max(x, y):
             raise UsageError(f"--tr {x:g} {y:g}: the output's pixels are square; give XRES = "
                              "YRES")
         if res is not None and res != x:
             raise UsageError(f"--res {res:g} and --tr {x:g} {y:g} disagree; give one")
-        res = x
-    if res is not None:
+        out["res"] = x
+    elif res is not None:
         out["res"] = res
     bounds, te = v.get("bounds"), v.get("te")
     if bounds and te:
@@ -220,9 +258,12 @@ def ortho_values(v: dict) -> dict:
     if bounds:
         out["bounds"] = tuple(bounds)
     elif te:
-        out["bounds"], out["tap"] = tuple(te), bool(v.get("tap"))
+        out["bounds"], out["tap"] = check_value("bounds", tuple(te), "--te"), bool(v.get("tap"))
     if v.get("co"):
         out["co"] = parse_co(v["co"])
+    for key, value in out.items():
+        check_value(key, value)
+    check_together(out)
     return out
 
 

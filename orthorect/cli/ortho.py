@@ -6,12 +6,14 @@ import sys
 
 import click
 
+from ..ortho.options import OCCLUSION
 from .options import (
     HEIGHT,
+    ORTHO_DEFAULTS,
     InputFile,
+    OrthoValue,
     ProgressLine,
     check_paths,
-    limit_option,
     ortho_options,
     ortho_values,
     overwrite_option,
@@ -55,8 +57,8 @@ def _size(image: str) -> tuple[int, int]:
                    "pixel (default: read from a crop's pure-translation geotransform; 0 0 to "
                    "ignore it).")
 @ortho_options()
-@click.option("--occlusion", default="off", show_default=True,
-              type=click.Choice(["off", "mask", "nodata"]),
+@click.option("--occlusion", default=ORTHO_DEFAULTS["occlusion"], show_default=True,
+              type=OrthoValue("occlusion", "[" + "|".join(OCCLUSION) + "]"),
               help="True ortho: output pixels whose ground the DEM hides from the sensor. mask: "
                    "flagged in the dataset mask (alpha band if any), values kept; nodata: also "
                    "written as nodata. Off by default: the pass costs up to one more ortho on a "
@@ -80,8 +82,9 @@ def _size(image: str) -> tuple[int, int]:
                    "RMSE goes into the Item.")
 @click.option("--quicklook", type=click.Path(dir_okay=False), default=None, metavar="PNG",
               help="Also write a quicklook of the ortho (PNG, at most 1024 px a side).")
-@limit_option("--max-output-mpx", 20000.0,
-              "Refuse an output of more megapixels than this (a typo in --res).")
+@click.option("--max-output-mpx", default=ORTHO_DEFAULTS["max-output-mpx"], show_default=True,
+              type=OrthoValue("max-output-mpx", "FLOAT"),
+              help="Refuse an output of more megapixels than this (a typo in --res).")
 @overwrite_option
 @threads_option()
 @quiet_option()
@@ -101,6 +104,12 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
 
     if (model is None) == (rpc is None):
         raise click.UsageError("give exactly one of --model MODEL and --rpc [RPCFILE]")
+    # the ortho options by their manifest names (one mapping for ortho and batch), each held
+    # to its rule before any work (ortho/options.py)
+    opts = OrthoOptions.from_mapping({**ortho_values(values), "quiet": quiet,
+                                      "max-output-mpx": max_output_mpx,
+                                      "occlusion": occlusion,
+                                      "occlusion-mask": occlusion_mask})
     if (dem is None) == (height is None):
         raise click.UsageError("give exactly one of --dem DEM and --height H")
     if (when or refine_report) and stac is None:
@@ -128,11 +137,6 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
                                offset=tuple(image_offset) if image_offset else None,
                                say=(lambda s: None) if quiet else
                                (lambda s: click.echo(s, err=True)))
-    # the ortho options by their manifest names (one mapping for ortho and batch)
-    opts = OrthoOptions.from_mapping({**ortho_values(values), "quiet": quiet,
-                                      "max-output-mpx": max_output_mpx,
-                                      "occlusion": occlusion,
-                                      "occlusion-mask": occlusion_mask})
     bar = ProgressLine("ortho", "tiles", enabled=not quiet and sys.stderr.isatty())
     bar.stage("planning")  # the model's device twin, the DEM, the output grid
 

@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from .options import MAX_LINES, MAX_SAMPLES, Finite, ProgressLine, threads_option
+from .options import MAX_LINES, MAX_SAMPLES, Finite, ProgressLine, quiet_option, threads_option
 
 #: what the simulator writes into OUTDIR (removed again when a run fails)
 OUTPUTS = ("scene.json", "truth.json", "dem.tif", "texture.tif", "image.tif", "gcps.csv")
@@ -54,11 +54,12 @@ OUTPUTS = ("scene.json", "truth.json", "dem.tif", "texture.tif", "image.tif", "g
                    "(*_att.txt, *_gps.txt, *_imagingTime.txt, NAD.cbr, NAD.txt) into this "
                    "folder, for 'orthorect import'.")
 @threads_option()
+@quiet_option("Errors only: nothing on stdout, no progress bar.")
 def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gcps: int,
              n_control: int, gcp_image_sigma: float, gcp_ground_sigma: float,
              relief: float | None, lon: float | None, lat: float | None,
              dem_cell: float | None, terrain: str, roll: float, pitch: float | None,
-             dem_crs: str, no_render: bool, zy3_aux: str | None) -> None:
+             dem_crs: str, no_render: bool, zy3_aux: str | None, quiet: bool = False) -> None:
     """Simulate a scene with known truth into OUTDIR.
 
     Writes scene.json (nominal model), truth.json (with injected errors), dem.tif, texture.tif,
@@ -83,7 +84,12 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
                              gcp_ground_sigma=gcp_ground_sigma, relief=relief, lon=lon, lat=lat,
                              dem_cell=dem_cell, render=not no_render, terrain=terrain,
                              roll=roll, pitch=pitch, dem_crs=dem_crs)
-    bar = ProgressLine("simulate", "lines", enabled=sys.stderr.isatty())
+    bar = ProgressLine("simulate", "lines", enabled=not quiet and sys.stderr.isatty())
+
+    def say(text: str) -> None:  # the summary on stdout, unless -q
+        if not quiet:
+            click.echo(text)
+
 
     def progress(stage: str, done: int, total: int) -> None:
         if stage != bar.stage_name:
@@ -96,9 +102,9 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
     finally:
         bar.close()
     inj = summary["injected"]
-    click.echo(f"simulated {sensor} seed {seed}: {lines} x {samples} px, relief "
+    say(f"simulated {sensor} seed {seed}: {lines} x {samples} px, relief "
                f"{summary['relief_m']:.0f} m, {summary['gcps']} GCPs -> {outdir}")
-    click.echo(f"injected: time offset {inj['time_offset'] * 1e3:+.3f} ms, attitude bias "
+    say(f"injected: time offset {inj['time_offset'] * 1e3:+.3f} ms, attitude bias "
                f"{[round(x * 1e6, 1) for x in inj['attitude_bias_rotvec']]} urad, mounting "
                f"{ {k: round(v * 1e6, 1) for k, v in inj['mounting'].items()} } urad")
     if zy3_aux is not None:
@@ -109,7 +115,7 @@ def simulate(outdir: str, sensor: str, seed: int, lines: int, samples: int, n_gc
 
         paths = write_zy3_aux(load(Path(outdir) / "truth.json"), zy3_aux)
         names = ", ".join(p.name for p in paths.values())
-        click.echo(f"ZY-3 auxiliary files of truth.json ({names}) -> {zy3_aux}")
+        say(f"ZY-3 auxiliary files of truth.json ({names}) -> {zy3_aux}")
 
 
 def _run_or_clean(outdir: str, work):

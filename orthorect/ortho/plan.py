@@ -39,15 +39,15 @@ def flat_dem(model: GeoModel, height: float, geoid: str | None = None, margin: f
 
 def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
     """Output grid: CRS (utm by default), resolution (the GSD rounded), bounds (the image
-    footprint on the DEM)."""
+    footprint on the DEM). The options are held to their rules first
+    (:meth:`OrthoOptions.validate`); the rules that need the scene are here."""
+    opts.validate()
     lon, lat = model.footprint(dem)
     crs = parse_crs(opts.crs, float(np.mean(lon)), float(np.mean(lat)))
     if opts.res is not None:
-        if not (np.isfinite(opts.res) and opts.res > 0):
-            raise OptionError(f"--res must be a number > 0, got {opts.res}")
         res = float(opts.res)
     else:
-        gx, gy = model.gsd(float(np.nanmedian(dem.grid.data)))
+        gx, gy = model.gsd(dem.median_height)
         res = default_resolution(gx, gy)
         if crs.is_geographic:
             res = res / 111320.0
@@ -62,16 +62,11 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
     if opts.bounds is not None:
         bounds = opts.bounds
         w, s, e, n = bounds
-        if not (w < e and s < n):
-            raise OptionError(f"--bounds {w:g} {s:g} {e:g} {n:g}: expected W < E and S < N")
         if w >= scene[2] or e <= scene[0] or s >= scene[3] or n <= scene[1]:
             raise OptionError(f"--bounds {w:g} {s:g} {e:g} {n:g}: outside the scene, whose "
                              f"footprint spans x {scene[0]:.1f}..{scene[2]:.1f}, y "
                              f"{scene[1]:.1f}..{scene[3]:.1f} in {crs.to_string()}")
     check_output_size(bounds, res, opts)
-    if opts.cog and opts.tile % 16 and "BLOCKSIZE" not in opts.creation_options:
-        raise OptionError(f"--tile {opts.tile} with --cog: a COG's tiles are a multiple of "
-                          "16 px")
     if opts.bounds is not None and not opts.tap:
         return exact_grid(crs, bounds, res)
     return OutputGrid.from_bounds(crs, bounds, res)

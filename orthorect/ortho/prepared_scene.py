@@ -30,37 +30,14 @@ from ..engine.resample import (
 from ..engine.tile import TileKernels
 from ..geomodel import GeoModel
 from .bands import band_layout
-from .occlusion import OcclusionPass, check_occlusion, wanted
+from .occlusion import OcclusionPass, wanted
 from .occlusion import apply as apply_occlusion
-from .options import MODES, OptionError, OrthoOptions
+from .options import OptionError, OrthoOptions
+from .options import check_nodata as check_nodata_option
 from .plan import OutputPlan, abs_path, plan_output
 from .source import Source
 from .surface import prepare_surface
 from .tiles import tile_geometry, tile_rng
-
-
-def check_options(opts: OrthoOptions) -> None:
-    """Refuse unknown option values before any work, naming the option."""
-    if opts.mode not in MODES:
-        raise OptionError(f"--mode must be grid or exact, got {opts.mode!r}")
-    if opts.resampling not in METHODS:
-        raise OptionError(f"--resampling {opts.resampling!r}: expected one of "
-                         f"{list(METHODS)}")
-
-
-def check_nodata_option(nodata: float | None, dtype: str) -> None:
-    """``--nodata`` must be a value of the output type (the image's)."""
-    if nodata is None:
-        return
-    dt = np.dtype(dtype)
-    if dt.kind in "iu":
-        info = np.iinfo(dt)
-        if not (np.isfinite(nodata) and nodata == int(nodata)
-                and info.min <= nodata <= info.max):
-            raise OptionError(f"--nodata {nodata:g}: not a value of the output type {dt} "
-                             f"(integers {info.min}..{info.max})")
-    elif not np.isnan(nodata) and abs(nodata) > np.finfo(dt).max:
-        raise OptionError(f"--nodata {nodata:g}: beyond the range of the output type {dt}")
 
 
 class PreparedScene:
@@ -69,8 +46,7 @@ class PreparedScene:
 
     def __init__(self, image: str | os.PathLike, model: GeoModel, dem: str | os.PathLike | Dem,
                  opts: OrthoOptions, geoid: str | None = None):
-        check_options(opts)
-        check_occlusion(opts)
+        opts.validate()  # every option's rule (ortho/options.py), before any work
         self.opts = opts
         d = self.dem = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
         try:
@@ -81,7 +57,7 @@ class PreparedScene:
                 size = self.size = (src.height, src.width)
         except rasterio.errors.RasterioIOError as exc:
             raise OptionError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None
-        check_nodata_option(opts.nodata, self.dtype)
+        check_nodata_option(opts.nodata, self.dtype)  # the output type now known: the image's
         model = self.model = model.for_image(*size)
         if size != (model.lines, model.samples):
             raise OptionError(f"{image}: image is {size[0]} lines x {size[1]} samples but "

@@ -25,6 +25,21 @@ Formats, readers and the conversion file -> ours:
 * our own ``orthorect-rpc/1`` JSON (:func:`~orthorect.rpc.write.write_rpc_json`):
   :func:`read_rpc_json` (here), unchanged.
 
+What GDAL reads, and why our readers stay. An image (or a VRT) goes to GDAL (:func:`read_gdal`):
+its own RPC (GeoTIFF ``RPCCoefficientTag``, NITF ``RPC00B`` TRE, a VRT's ``RPC`` domain) and
+the sidecars GDAL looks for beside it under the image's own name (``NAME.RPB``,
+``NAME_RPC.TXT``, DigitalGlobe ``NAME.XML``; Pléiades/SPOT ``RPC_*.XML`` through its DIMAP
+product), checked here: a ``_RPC.TXT`` and a DigitalGlobe ``.XML`` beside a GeoTIFF of the same
+stem are read. GDAL does not open an RPC file by itself: ``rasterio.open`` refuses a standalone
+``RPC_PHR1B_*.XML`` ("Failed to find <Dataset_Components>": DIMAP wants the whole product), a
+``*_RPC.TXT``, a DigitalGlobe ``.xml`` and an OSSIM ``.geom`` ("not recognized as being in a
+supported file format"; checked on the samples in ``../shared/data``), and it reads neither
+OSSIM ``.geom`` nor our JSON at all. So the readers below stay for the files given on their
+own (``--rpc FILE`` of an image named otherwise, a product's RPC without its images, ``batch``
+rows), and also because they name the bad key and value of a malformed file, where GDAL drops
+RPC metadata it cannot parse without a word (an image whose ``_RPC.TXT`` lacks ``LAT_SCALE``
+has no RPC domain: checked).
+
 The readers and the writers (:mod:`orthorect.rpc.write`) can all be imported from here too.
 
 XML is parsed with :mod:`defusedxml` and DTDs are refused outright, so no entity is ever
