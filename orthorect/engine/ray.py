@@ -1,8 +1,12 @@
 """Host wrapper of the DEM ray intersection kernel (kernels/ray.cl): image points → ECEF on the DEM.
 
 The numpy twin is :func:`orthorect.model.locate.intersect_dem` on a
-:class:`~orthorect.model.tables.TableModel`: the same safe march and bisection, the same start
-and end heights, the same bilinear DEM surface. The DEM goes to the device once per
+:class:`~orthorect.model.tables.TableModel`: the same first crossing of the same bilinear DEM
+surface, found by the kernel either with the twin's safe march and bisection (``"march"``) or,
+by default, by a march down a max-height pyramid of the DEM (``"pyramid"``: Tevs, Ihrke &
+Seidel, I3D 2008; no step size, first-hit exact; the pyramid is
+:func:`~orthorect.engine.occlusion.max_pyramid` of the DEM's dilated maxima, built with the
+upload), the safe march kept for the rays that path leaves (see ray.cl). The DEM goes to the device once per
 :class:`~orthorect.dem.Dem` object and context (float32, ellipsoidal: the geoid, when the DEM has
 one, is sampled at the DEM cell centres on the host and added before the upload).
 """
@@ -18,6 +22,9 @@ from ..dem import Dem, DemError
 from .inverse import DeviceTables
 
 _LOCAL = 64  # the global size is padded to a multiple of this (the kernels bounds-check)
+#: ``method`` of :func:`intersect_dem_device`: the safe march by the DEM's max slope, or the
+#: max-height pyramid march (the safe march kept for the rays it does not model)
+METHODS = ("march", "pyramid", "pyramid-only")  # the last: NaN where the safe march would go
 
 
 @dataclass
@@ -35,6 +42,7 @@ class DeviceDem:
     h_max: float
     max_slope: float
     cell_m: float
+    pyramid: tuple | None = None  # (dmax, pyramid levels, level table, level count) buffers
 
     def args(self) -> list:
         return [self.buffer, np.int32(self.rows), np.int32(self.cols), np.float64(self.lon0),
@@ -92,6 +100,48 @@ def _heights(dem: Dem) -> np.ndarray:
     return np.ascontiguousarray(z, dtype=np.float32)
 
 
+def dilated_max(z: np.ndarray) -> np.ndarray:
+    """``out[i, j]`` = the largest of ``z[i-1 .. i+2, j-1 .. j+2]`` (clipped at the borders):
+    the bound of the bilinear surface over quad ``(i, j)`` and its 8 neighbours (float32).
+
+    The pyramid march (ray.cl) follows the ray's chord; the true ray lies within half a cell
+    of it, so a quad's bound must cover its neighbours. Separable running maxima of 4.
+    """
+    a = np.asarray(z, dtype=np.float32)
+
+    def run4(x: np.ndarray, axis: int) -> np.ndarray:
+        n = x.shape[axis]
+        out = x.copy()
+        for k in (-1, 1, 2):  # rows i-1, i+1, i+2 into row i
+            dst = [slice(None)] * 2
+            src = [slice(None)] * 2
+            if k < 0:
+                dst[axis], src[axis] = slice(-k, n), slice(0, n + k)
+            else:
+                dst[axis], src[axis] = slice(0, n - k), slice(k, n)
+            np.maximum(out[tuple(dst)], x[tuple(src)], out=out[tuple(dst)])
+        return out
+
+    return run4(run4(a, 0), 1)
+
+
+def upload_pyramid(dd: DeviceDem, ctx, z: np.ndarray) -> None:
+    """The dilated maxima and their max pyramid (engine.occlusion.max_pyramid) on the device;
+    none when the DEM has holes (the pyramid march then leaves every ray to the safe march)."""
+    import pyopencl as cl
+
+    from .occlusion import max_pyramid
+
+    if not np.isfinite(z).all():
+        return
+    d = dilated_max(z)
+    pyr, lv = max_pyramid(d)
+    mf = cl.mem_flags
+    bufs = [cl.Buffer(ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(a))
+            for a in (d, pyr, lv)]
+    dd.pyramid = (*bufs, lv.shape[0] + 1)
+
+
 def upload_dem(tables: DeviceTables, dem: Dem) -> DeviceDem:
     """The DEM on the device of ``tables`` (uploaded on first use, then cached per Dem object
     and context: a Dem whose heights are changed in place afterwards is not uploaded again)."""
@@ -111,6 +161,7 @@ def upload_dem(tables: DeviceTables, dem: Dem) -> DeviceDem:
     t = dem.grid.transform
     out = DeviceDem(buf, ny, nx, t.c, t.a, t.f, t.e, dem.min_height, dem.max_height,
                     dem.max_slope, dem.cell_size_m)
+    upload_pyramid(out, ctx, z)
     per_ctx[ctx] = out
     return out
 
@@ -120,13 +171,16 @@ def _global_size(n: int) -> tuple[int]:
 
 
 def intersect_dem_device(tables: DeviceTables, line, sample, dem: Dem, tol: float = 1e-4,
-                         min_step: float = 0.01, max_iter: int = 20000) -> np.ndarray:
-    """ECEF points (m), shape ``(..., 3)``, where the lines of sight first meet the DEM.
+                         min_step: float = 0.01, max_iter: int = 20000,
+                         method: str = "pyramid", geodetic: bool = False) -> np.ndarray:
+    """ECEF points (m), shape ``(..., 3)``, where the lines of sight first meet the DEM
+    (``geodetic``: lon, lat in degrees and the ellipsoidal height instead).
 
     ``line``, ``sample`` broadcast together; NaN where the ray misses the DEM (or the point is
     not finite). ``tol`` (m along the ray) ends the bisection, ``min_step`` (m) is the shortest
     march step, ``max_iter`` bounds the march -- as in
-    :func:`orthorect.model.locate.intersect_rays`.
+    :func:`orthorect.model.locate.intersect_rays`. ``method``: ``"pyramid"`` (the max-height
+    pyramid march, Tevs et al. 2008, no step size) or ``"march"`` (the safe march); see ray.cl.
     """
     import pyopencl as cl
 
@@ -138,14 +192,25 @@ def intersect_dem_device(tables: DeviceTables, line, sample, dem: Dem, tol: floa
     out = np.empty((n, 3))
     if n == 0:
         return out.reshape(shape + (3,))
+    if method not in METHODS:
+        raise ValueError(f"unknown ray method {method!r} (known: {', '.join(METHODS)})")
     dd = upload_dem(tables, dem)
     eng = tables.engine
     mf = cl.mem_flags
     b_in = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=pts)
     b_out = cl.Buffer(eng.context, mf.WRITE_ONLY, out.nbytes)
+    use = method != "march" and dd.pyramid is not None
+    if use:
+        b_d, b_pyr, b_lv, levels = dd.pyramid
+    else:  # unused by the safe march: the DEM and a one-row level table
+        b_d = b_pyr = dd.buffer
+        b_lv = cl.Buffer(eng.context, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                         hostbuf=np.zeros(3, np.int32))
+        levels = 1
     _kernel(eng, "ray_dem")(eng.queue, _global_size(n), None, b_in, b_out, np.int32(n),
                         *tables.args(), *dd.args(), np.float64(tol), np.float64(min_step),
-                        np.int32(max_iter))
+                        np.int32(max_iter), np.int32(METHODS.index(method) if use else 0),
+                        b_d, b_pyr, b_lv, np.int32(levels), np.int32(1 if geodetic else 0))
     cl.enqueue_copy(eng.queue, out, b_out)
     return out.reshape(shape + (3,))
 

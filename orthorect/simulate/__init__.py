@@ -7,8 +7,10 @@ constant attitude bias, look-angle bias, time offset; the values under ``extra.i
 ``truth.json``, the texture sampled there) and ``gcps.csv`` (control and check points).
 
 Independence: the orbit and its ITRF ephemeris are built with ``erfa.c2t06a`` called directly and
-with Keplerian motion, not with the engine's interpolated Earth rotation; the renderer uses the
-host reference model, so tests of that reference go to ERFA, pyproj and brute-force searches.
+with Keplerian motion, not with the engine's interpolated Earth rotation. The renderer casts the
+rays with the ray kernel (the max-height pyramid march on the model's line + detector tables);
+tests/test_ray.py holds it to the host reference model's ``intersect_dem`` on sampled pixels,
+and the tests of that reference go to ERFA, pyproj and brute-force searches.
 """
 
 from __future__ import annotations
@@ -155,37 +157,52 @@ def footprint_bounds(model: SensorModel, h_lo: float, h_hi: float, margin: float
     return lon.min() - dx, lat.min() - dy, lon.max() + dx, lat.max() + dy
 
 
-KERNEL_RENDER_PIXELS = 2_000_000
+#: pixels per launch of the ray kernel in :func:`render` (~40 B of buffers per pixel)
+RENDER_CHUNK_PIXELS = 1 << 18
 
 
-def render(model: SensorModel, dem: Dem, tex: Grid, rows_per_chunk: int = 64,
-           progress=None) -> np.ndarray:
+def render(model: SensorModel, dem: Dem, tex: Grid, progress=None,
+           chunk_pixels: int = RENDER_CHUNK_PIXELS) -> tuple[np.ndarray, int]:
     """Raw image through ``model``: DEM ray intersection per pixel, texture sampled there.
 
-    Scenes up to ``KERNEL_RENDER_PIXELS`` use the direct numpy model (independent of the
-    engine's tables); larger ones the ray kernel on the line + detector tables (ray.cl), whose
-    agreement with the direct model is measured in the tests (~1e-7 m, 1.7 mm at slerp kinks).
+    Returns the uint16 image (the texture value rounded; 0 where the ray misses the DEM or the
+    texture) and the number of those holes. The rays go through the ray kernel's max-height
+    pyramid march (kernels/ray.cl, on the line + detector tables of ``model``), by blocks of
+    ``chunk_pixels``: memory is the image plus one block. Its agreement with the direct numpy
+    model (:func:`~orthorect.model.locate.intersect_dem`, independent of the engine's tables)
+    is measured in tests/test_ray.py on sampled pixels (~4e-5 m, the reference's bisection
+    tolerance). A DEM the kernel does not take (projected: ``--dem-crs utm``) is rendered with
+    the numpy model.
     """
-    out = np.zeros((model.lines, model.samples), dtype=np.float64)
+    raw = np.zeros((model.lines, model.samples), dtype=np.uint16)
+    holes = 0
     ss = np.arange(model.samples, dtype=np.float64)
-    locate = lambda lg, sg: intersect_dem(model, lg, sg, dem)  # noqa: E731
-    if model.lines * model.samples > KERNEL_RENDER_PIXELS:
+    rows = max(1, chunk_pixels // model.samples)
+    if dem.grid.crs.is_geographic:
         from ..engine.inverse import DeviceTables
         from ..engine.ray import intersect_dem_device
         from ..model.tables import TableModel
 
         dev = DeviceTables.upload(TableModel(model))
-        locate = lambda lg, sg: intersect_dem_device(dev, lg, sg, dem)  # noqa: E731
-        rows_per_chunk = max(rows_per_chunk, 1_000_000 // model.samples)
-    for l0 in range(0, model.lines, rows_per_chunk):
-        ll = np.arange(l0, min(l0 + rows_per_chunk, model.lines), dtype=np.float64)
+
+        def lonlat(lg, sg):
+            g = intersect_dem_device(dev, lg, sg, dem, geodetic=True)
+            return g[..., 0], g[..., 1]
+    else:
+        def lonlat(lg, sg):
+            lon, lat, _ = ecef_to_geodetic(intersect_dem(model, lg, sg, dem))
+            return lon, lat
+    for l0 in range(0, model.lines, rows):
+        ll = np.arange(l0, min(l0 + rows, model.lines), dtype=np.float64)
         lg, sg = np.meshgrid(ll, ss, indexing="ij")
-        p = locate(lg, sg)
-        lon, lat, _ = ecef_to_geodetic(p)
-        out[l0:l0 + ll.size] = tex.sample(lon, lat)
+        v = tex.sample(*lonlat(lg, sg))
+        bad = ~np.isfinite(v)
+        holes += int(bad.sum())
+        v[bad] = 0.0
+        raw[l0:l0 + ll.size] = np.rint(v)
         if progress is not None:  # (stage, lines done, lines)
             progress("rendering", l0 + ll.size, model.lines)
-    return out
+    return raw, holes
 
 
 def write_procedural_image(path: Path, lines: int, samples: int, rows: int = 512) -> None:
@@ -333,10 +350,7 @@ def simulate(outdir: str | Path, opts: SimulationOptions, progress=None) -> dict
             tex = roof_texture(tex, ttr, dem, roofs)
         write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326")
         tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
-        img = render(model, dem, tex_grid, progress=progress)
-        bad = ~np.isfinite(img)
-        holes = int(bad.sum())
-        raw = np.where(bad, 0, np.rint(img)).astype(np.uint16)
+        raw, holes = render(model, dem, tex_grid, progress=progress)
         write_geotiff(out / "image.tif", raw, nodata=0)
     else:  # not the texture seen through the model: only the geometry files are truth
         write_procedural_image(out / "image.tif", opts.lines, opts.samples)

@@ -88,12 +88,53 @@ def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
     # band-limit like the optics do (the grid is at GSD/2): the image samples it without aliasing
     k = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)  # the optics PSF: sigma 0.6 GSD
     k /= k.sum()
-    # (row by row, then column by column, in place: np.convolve of each line as before)
-    for r in range(ny):
-        img[r] = np.convolve(img[r], k, mode="same")
-    for c in range(nx):
-        img[:, c] = np.convolve(img[:, c], k, mode="same")
+    # (along rows, then along columns, by blocks: np.convolve(line, k, "same") of every line,
+    # zeros outside, as nine shifted sums -- the same values to rounding, 1e-13 of them)
+    blur_rows(img, k)
+    blur_cols(img, k)
     return np.clip(img, 0, 1023, out=img).astype(np.float32)
+
+
+def blur_rows(a: np.ndarray, k: np.ndarray, block: int = 256) -> None:
+    """In place: each row of ``a`` becomes ``np.convolve(row, k, mode="same")`` (``k`` of odd
+    length, at most the row's; zeros beyond the ends), computed by blocks of ``block`` rows."""
+    n, h = a.shape[1], k.size // 2
+    if k.size > n:
+        raise ValueError(f"blur kernel of {k.size} taps longer than the rows ({n})")
+    for r0 in range(0, a.shape[0], block):
+        src = np.array(a[r0:r0 + block])
+        out = a[r0:r0 + block]
+        out *= k[h]
+        for j in range(k.size):
+            d = j - h  # out[i] += k[j] * src[i - d] (the convolution's flipped index)
+            if d > 0:
+                out[:, d:] += k[j] * src[:, :n - d]
+            elif d < 0:
+                out[:, :n + d] += k[j] * src[:, -d:]
+
+
+def blur_cols(a: np.ndarray, k: np.ndarray, block: int = 256) -> None:
+    """In place: each column of ``a`` becomes ``np.convolve(column, k, mode="same")``, by
+    blocks of ``block`` contiguous rows (the original rows just above a block carried over)."""
+    ny, h = a.shape[0], k.size // 2
+    if k.size > ny:
+        raise ValueError(f"blur kernel of {k.size} taps longer than the columns ({ny})")
+    block = max(block, h)
+    prev = a[:0].copy()  # the originals of rows [max(r0 - h, 0), r0)
+    for r0 in range(0, ny, block):
+        r1 = min(r0 + block, ny)
+        lo, hi = r0 - prev.shape[0], min(r1 + h, ny)
+        src = np.concatenate([prev, a[r0:hi]])  # originals of rows [lo, hi)
+        prev = src[max(r1 - h, lo) - lo:r1 - lo].copy()
+        out = a[r0:r1]
+        out *= k[h]
+        for j in range(k.size):
+            d = j - h  # out[i] += k[j] * orig[i - d]
+            if d == 0:
+                continue
+            i0, i1 = max(r0, lo + d), min(r1, hi + d)
+            if i1 > i0:
+                out[i0 - r0:i1 - r0] += k[j] * src[i0 - d - lo:i1 - d - lo]
 
 
 def city(rng: np.random.Generator, ny: int, nx: int, cell_m: float, relief: float,
