@@ -355,6 +355,42 @@ def test_los_is_a_straight_line_in_cells(cities):
     assert dev.max() < 2.5e-3, dev.max()
 
 
+def test_los_nodes_without_an_image_point_take_the_mean_direction(cities):
+    """``los_grid``: a node whose image point the model cannot give takes the mean direction
+    of the others; no node with one: every node the direction at the image centre."""
+    from orthorect.engine.grids import Geodesy
+    from orthorect.engine.occlusion import los_grid
+    from orthorect.ortho.plan import plan_output
+
+    scene = cities["roll"]
+    model = SensorModel(load(scene / "truth.json"))
+    dem = Dem.open(scene / "dem.tif")
+    geo = Geodesy(plan_output(model, dem, OrthoOptions()), dem)
+
+    def image_points(drop):
+        def f(lon, lat, h):
+            line, sample = model.to_image(lon, lat, h)
+            ls = np.stack([line, sample], axis=-1)
+            ls[drop(ls.shape[:-1])] = np.nan
+            return ls
+        return f
+
+    args = (model, geo, 0, 0, 200, 260, 150.0, 450.0)
+    ur, uc = los_grid(*args)
+    assert ur.shape == (5, 6) and np.all(np.isfinite(ur)) and np.ptp(uc) > 0
+    gone = np.zeros(ur.shape, bool)
+    gone[::2, 1::2] = True
+    ur2, uc2 = los_grid(*args, image_points=image_points(lambda sh: gone))
+    np.testing.assert_allclose(ur2[~gone], ur[~gone], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ur2[gone], ur[~gone].mean(), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(uc2[gone], uc[~gone].mean(), rtol=0, atol=1e-12)
+    ur3, uc3 = los_grid(*args, image_points=image_points(lambda sh: np.ones(sh, bool)))
+    cl, cs = np.array([(model.lines - 1) / 2.0]), np.array([(model.samples - 1) / 2.0])
+    r = [dem.grid.pixel(*model.to_ground(cl, cs, np.array([h]))[:2]) for h in (150.0, 450.0)]
+    np.testing.assert_allclose(ur3, float((r[1][0] - r[0][0])[0]) / 300.0, rtol=1e-9)
+    np.testing.assert_allclose(uc3, float((r[1][1] - r[0][1])[0]) / 300.0, rtol=1e-9)
+
+
 # ------------------------------------------------------------------ command line, batch
 
 

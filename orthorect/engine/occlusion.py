@@ -119,18 +119,18 @@ def los_grid(model: GeoModel, geo: Geodesy, row0: int, col0: int, height: int, w
         line, sample = ls[..., 0], ls[..., 1]
     line, sample = np.asarray(line, np.float64), np.asarray(sample, np.float64)
     ok = np.isfinite(line) & np.isfinite(sample)
-    if not np.any(ok):
+    if not np.any(ok):  # no node has an image point: the direction at the image centre
         line = np.full(lon.shape, (model.lines - 1) / 2.0)
         sample = np.full(lon.shape, (model.samples - 1) / 2.0)
-    elif not np.all(ok):
-        line, sample = np.where(ok, line, 0.0), np.where(ok, sample, 0.0)
-    # the node's own ground point is the line's point at h_lo (where its image point was taken)
-    hi = model.to_ground(line, sample, np.full(lon.shape, h_hi))
+        lon, lat, _ = model.to_ground(line, sample, np.full(lon.shape, h_lo))
+        ok = np.isfinite(lon) & np.isfinite(lat)
+    # the node's own ground point is the line's point at h_lo (where its image point was taken);
+    # nodes without one are located at the centre only to keep the arrays finite: they take
+    # the mean direction of the others below
+    cl, cs = (model.lines - 1) / 2.0, (model.samples - 1) / 2.0
+    hi = model.to_ground(np.where(ok, line, cl), np.where(ok, sample, cs),
+                         np.full(lon.shape, h_hi))
     r1, c1 = geo.dem.grid.pixel(np.where(ok, lon, np.nan), np.where(ok, lat, np.nan))
-    if not np.all(ok):  # nodes without an image point: their image point's own ground point
-        lo = model.to_ground(line, sample, np.full(lon.shape, h_lo))
-        r1b, c1b = geo.dem.grid.pixel(lo[0], lo[1])
-        r1, c1 = np.where(ok, r1, r1b), np.where(ok, c1, c1b)
     r2, c2 = geo.dem.grid.pixel(hi[0], hi[1])
     ur, uc = (r2 - r1) / (h_hi - h_lo), (c2 - c1) / (h_hi - h_lo)
     good = ok & np.isfinite(ur) & np.isfinite(uc)
