@@ -6,9 +6,10 @@ surface, found by the kernel either with the twin's safe march and bisection (``
 by default, by a march down a max-height pyramid of the DEM (``"pyramid"``: Tevs, Ihrke &
 Seidel, I3D 2008; no step size, first-hit exact; the pyramid is
 :func:`~orthorect.engine.occlusion.max_pyramid` of the DEM's dilated maxima, built with the
-upload), the safe march kept for the rays that path leaves (see ray.cl). The DEM goes to the device once per
-:class:`~orthorect.dem.Dem` object and context (float32, ellipsoidal: the geoid, when the DEM has
-one, is sampled at the DEM cell centres on the host and added before the upload).
+upload), the safe march kept for the rays that path leaves (see ray.cl). The DEM goes to the
+device once per :class:`~orthorect.dem.Dem` object and context (float32, ellipsoidal: the
+geoid, when the DEM has one, is sampled at the DEM cell centres on the host and added before
+the upload).
 """
 
 from __future__ import annotations

@@ -157,6 +157,9 @@ def footprint_bounds(model: SensorModel, h_lo: float, h_hi: float, margin: float
     return lon.min() - dx, lat.min() - dy, lon.max() + dx, lat.max() + dy
 
 
+#: GeoTIFF creation options of the simulator's rasters: deflate at level 1 on all cores (the same
+#: pixels and, on these smooth rasters, the same size as level 6; 3x faster to write)
+FAST_DEFLATE = {"zlevel": 1, "num_threads": "ALL_CPUS"}
 #: pixels per launch of the ray kernel in :func:`render` (~40 B of buffers per pixel)
 RENDER_CHUNK_PIXELS = 1 << 18
 
@@ -337,7 +340,8 @@ def simulate(outdir: str | Path, opts: SimulationOptions, progress=None) -> dict
         heights, roofs = terrain.city(rng, ny, nx, cell, relief, base)
     else:
         heights = terrain.terrain(rng, ny, nx, relief, base)
-    write_geotiff(out / "dem.tif", heights.astype(np.float32), tr, dem_crs, nodata=-32768.0)
+    write_geotiff(out / "dem.tif", heights.astype(np.float32), tr, dem_crs, nodata=-32768.0,
+                  **FAST_DEFLATE)
     dem = Dem(Grid(heights, tr, dem_crs, str(out / "dem.tif")))
 
     holes = 0
@@ -348,10 +352,10 @@ def simulate(outdir: str | Path, opts: SimulationOptions, progress=None) -> dict
         tex = terrain.texture(rng, tny, tnx)
         if roofs is not None:  # roofs bright and plain on the texture: ghosts are easy to see
             tex = roof_texture(tex, ttr, dem, roofs)
-        write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326")
+        write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326", **FAST_DEFLATE)
         tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
         raw, holes = render(model, dem, tex_grid, progress=progress)
-        write_geotiff(out / "image.tif", raw, nodata=0)
+        write_geotiff(out / "image.tif", raw, nodata=0, **FAST_DEFLATE)
     else:  # not the texture seen through the model: only the geometry files are truth
         write_procedural_image(out / "image.tif", opts.lines, opts.samples)
 
