@@ -10,6 +10,7 @@ import os
 
 from .errors import OrthorectError
 from .geomodel import GeoModel
+from .io.image import ImageInfo
 from .model.sensor import SensorModel
 from .rpc.read import read_rpc
 from .scene import load
@@ -39,45 +40,41 @@ def open_model(model: str | os.PathLike | GeoModel | None = None,
 
 
 def image_offset(image: str | os.PathLike) -> tuple[int, int] | None:
-    """The offset (line, sample) in its sensor image that a crop's geotransform states: a pure
-    integer translation without a CRS (what ``gdal_translate -srcwin`` of a raw image, OTB
-    and shareloc write and read); None when the image says nothing of the kind."""
-    import warnings
-
-    import rasterio
-    import rasterio.errors
+    """The offset (line, sample) in its sensor image that a crop's geotransform states
+    (:attr:`~orthorect.io.image.ImageInfo.offset`); None when the image says nothing of the
+    kind, or cannot be read (the pipeline names the unreadable image)."""
+    from .io.image import ImageError, read_image_info
 
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
-            with rasterio.open(image) as ds:
-                t, crs, gcps = ds.transform, ds.crs, ds.gcps[0]
-    except rasterio.errors.RasterioIOError:
-        return None  # the pipeline names the unreadable image
-    if crs is not None or gcps or (t.a, t.b, t.d, t.e) != (1.0, 0.0, 0.0, 1.0):
+        return read_image_info(image).offset
+    except ImageError:
         return None
-    if (t.c, t.f) == (0.0, 0.0) or t.c != int(t.c) or t.f != int(t.f) or t.c < 0 or t.f < 0:
-        return None
-    return int(t.f), int(t.c)
 
 
 def model_for_image(model: GeoModel, image: str | os.PathLike, from_image: bool,
-                    offset: tuple[int, int] | None = None, say=None) -> GeoModel:
+                    offset: tuple[int, int] | None = None, say=None,
+                    info: ImageInfo | None = None) -> GeoModel:
     """``model`` for the pixels of ``image``: a crop's offset applied when the model comes from
     outside the image (``from_image`` False: a scene file, an RPC file of the full product).
 
     ``offset``: (line, sample) to use instead of the image's own (``(0, 0)`` disables it).
     ``say``: where the offset read from the image is reported (once, a line).
+    ``info``: the image's :class:`~orthorect.io.image.ImageInfo`, read once by the caller
+    (default: read here when needed).
     """
-    import rasterio
-
     if offset is None and not from_image:
-        offset = image_offset(image)
+        if info is None:
+            offset = image_offset(image)
+        else:
+            offset = info.offset
         if offset is not None and say is not None:
             say(f"{image}: its geotransform is a pure translation without CRS, read as its "
                 f"offset in the sensor image: line {offset[0]}, sample {offset[1]} "
                 "(--image-offset 0 0 to ignore it)")
     if not offset or offset == (0, 0):
         return model
-    with rasterio.open(image) as ds:
-        return model.crop(offset[0], offset[1], ds.height, ds.width)
+    if info is None:
+        from .io.image import read_image_info
+
+        info = read_image_info(image)
+    return model.crop(offset[0], offset[1], info.height, info.width)

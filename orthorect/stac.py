@@ -99,10 +99,13 @@ def parse_time(text: str) -> dt.datetime | None:
     return t if t.tzinfo else t.replace(tzinfo=dt.UTC)
 
 
-def scene_times(model, image: str | None = None, given: str | None = None
+def scene_times(model, image: str | None = None, given: str | None = None,
+                image_tags: dict | None = None
                 ) -> tuple[dt.datetime, dt.datetime | None, dt.datetime | None, str]:
     """``(datetime, start, end, source)`` of the scene (see the module docstring); ``source``
-    names where the time came from."""
+    names where the time came from. ``image_tags``: the image's default and ``IMAGERY``
+    metadata when already read (:attr:`orthorect.io.image.ImageInfo.tags`), else read from
+    ``image``."""
     if given:
         t = parse_time(given)
         if t is None:
@@ -117,13 +120,13 @@ def scene_times(model, image: str | None = None, given: str | None = None
         b = epoch + dt.timedelta(seconds=float(d["time_last_line"]))
         a, b = min(a, b), max(a, b)
         return a + (b - a) / 2, a, b, "model"
-    if image:
-        import rasterio
+    if image_tags is None and image:
+        from .io.image import read_image_info
 
-        with rasterio.open(image) as ds:
-            tags = {**ds.tags(), **ds.tags(ns="IMAGERY")}
+        image_tags = read_image_info(image).tags
+    if image_tags:
         for key in ("ACQUISITIONDATETIME", "TIFFTAG_DATETIME"):
-            t = parse_time(tags[key]) if tags.get(key) else None
+            t = parse_time(image_tags[key]) if image_tags.get(key) else None
             if t is not None:
                 return t, None, None, f"image {key}"
     now = dt.datetime.now(dt.UTC)
@@ -157,9 +160,10 @@ def refine_accuracy(path: str | os.PathLike) -> dict:
 
 def ortho_item(out: str | os.PathLike, report: dict, model, item_path: str | os.PathLike,
                image: str | None = None, geoid: str | None = None, when: str | None = None,
-               accuracy: dict | None = None):
+               accuracy: dict | None = None, image_tags: dict | None = None):
     """The :class:`pystac.Item` of the ortho ``out`` that ``orthorectify`` reported in
-    ``report``, to be written at ``item_path`` (the asset's href is relative to it)."""
+    ``report``, to be written at ``item_path`` (the asset's href is relative to it);
+    ``image_tags`` as :func:`scene_times` takes them."""
     import pystac
     import rasterio
     from pystac.extensions.projection import ProjectionExtension
@@ -174,7 +178,7 @@ def ortho_item(out: str | os.PathLike, report: dict, model, item_path: str | os.
         from .errors import OrthoError
 
         raise OrthoError(f"--stac: {out} has no valid pixel, no footprint to describe")
-    t, start, end, source = scene_times(model, image, when)
+    t, start, end, source = scene_times(model, image, when, image_tags)
     props: dict = {"orthorect:datetime_source": source}
     if start is not None:
         props.update(start_datetime=pystac.utils.datetime_to_str(start),
@@ -235,9 +239,9 @@ def stac_path(out: str | os.PathLike) -> Path:
     return out.with_name(out.stem + ".stac.json")
 
 
-def write_job_item(job: dict, rep: dict, model) -> str:
+def write_job_item(job: dict, rep: dict, model, image_tags: dict | None = None) -> str:
     """A batch job's Item beside its output (:func:`stac_path`); its path."""
     path = stac_path(job["out"])
     write_item(ortho_item(job["out"], rep, model, path, image=job["image"],
-                          geoid=job.get("geoid")), path)
+                          geoid=job.get("geoid"), image_tags=image_tags), path)
     return str(path)

@@ -84,14 +84,15 @@ def install() -> None:
 
     orthorectify, tiles_task = run.orthorectify, split.tiles_task
 
-    def killing_orthorectify(image, model, dem, out, opts=None, geoid=None, progress=None):
+    def killing_orthorectify(image, model, dem, out, opts=None, geoid=None, progress=None,
+                             **kw):
         _barrier()
         marker = _marker(str(out))
         if marker is not None:
             def progress(done: int, total: int) -> None:
                 _kill(marker, f"tile {done}/{total}")
 
-        return orthorectify(image, model, dem, out, opts, geoid=geoid, progress=progress)
+        return orthorectify(image, model, dem, out, opts, geoid=geoid, progress=progress, **kw)
 
     def killing_tiles_task(job: dict, tiles: list, index: int = 0) -> list:
         marker = _marker(job["out"])

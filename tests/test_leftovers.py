@@ -104,3 +104,44 @@ def test_resume_wants_the_stac_item_the_job_asked_for(tmp_path):
     assert r.exit_code == 0 and item.exists() and check_complete(a)[0]
     rep = json.loads((out / "batch-report.json").read_text())
     assert {j["id"]: j["status"] for j in rep["jobs"]} == {"a.tif": "ok", "b.tif": "skipped"}
+
+
+def test_an_ortho_run_opens_its_image_once_besides_its_reader(simulated, tmp_path,
+                                                              monkeypatch):
+    """The image's metadata is read once (io/image.py) and passed along: the crop's offset and
+    size, --height's surface, the bands; the reader thread opens it once more for the pixels.
+    (Before: 4 opens in the main thread: the offset, the crop size, --height, the bands.)"""
+    import threading
+
+    import rasterio
+
+    from orthorect.io.image import read_image_info
+
+    s = simulated("zy3-nadir", seed=3, lines=64, samples=64)
+    # a crop with its offset in its geotransform (a pure translation without CRS)
+    with rasterio.open(s / "image.tif") as src:
+        data, prof = src.read(window=((8, 56), (4, 60))), src.profile
+    prof.update(height=48, width=56, transform=rasterio.Affine(1, 0, 4, 0, 1, 8), crs=None)
+    crop = tmp_path / "crop.tif"
+    with rasterio.open(crop, "w", **prof) as dst:
+        dst.write(data)
+    info = read_image_info(crop)
+    assert (info.size, info.offset, info.count, info.dtypes) == ((48, 56), (8, 4), 1,
+                                                                 ("uint16",))
+    opened: list[str] = []
+    real, lock = rasterio.open, threading.Lock()
+
+    def counting(path, *a, **kw):
+        if str(path) == str(crop):
+            with lock:
+                opened.append(threading.current_thread().name)
+        return real(path, *a, **kw)
+
+    monkeypatch.setattr(rasterio, "open", counting)
+    r = CliRunner().invoke(main, ["ortho", str(crop), "--model", str(s / "truth.json"),
+                                  "--height", "300", "-o", str(tmp_path / "o.tif"), "-q"])
+    assert r.exit_code == 0, r.output
+    main_thread = threading.main_thread().name
+    assert opened.count(main_thread) == 1 and len(opened) == 2, opened
+    with real(tmp_path / "o.tif") as ds:
+        assert json.loads(ds.tags()["ORTHORECT"])  # written

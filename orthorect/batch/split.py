@@ -13,7 +13,7 @@ import uuid
 from .._warnings import quiet_warnings
 from ..ortho import DEVICE_LOCK, PreparedScene, forget_prepared, prepared, write_output
 from .results import error_text, mark_ok, new_result
-from .run import job_model, job_options
+from .run import job_model, job_options, job_scene
 from .sidecar import INPUT_KEYS, prepare_output, write_sidecar
 
 
@@ -35,8 +35,12 @@ def _scene_key(job: dict) -> str:
 
 
 def _prepared(job: dict) -> PreparedScene:
-    return prepared(_scene_key(job), lambda: PreparedScene(
-        job["image"], job_model(job), job["dem"], job_options(job), job["geoid"]))
+    def build() -> PreparedScene:
+        model, info = job_scene(job)  # the image read once
+        return PreparedScene(job["image"], model, job["dem"], job_options(job), job["geoid"],
+                             info=info)
+
+    return prepared(_scene_key(job), build)
 
 
 def plan_task(job: dict):

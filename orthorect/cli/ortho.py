@@ -23,19 +23,6 @@ from .options import (
 )
 
 
-def _size(image: str) -> tuple[int, int]:
-    import rasterio
-    import rasterio.errors
-
-    from ..errors import UsageError
-
-    try:
-        with rasterio.open(image) as ds:
-            return ds.height, ds.width
-    except rasterio.errors.RasterioIOError as exc:
-        raise UsageError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None
-
-
 @click.command()
 @click.argument("image", type=InputFile())
 @click.option("--model", "model", default=None, type=InputFile(),
@@ -130,13 +117,15 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
                  "--stac": stac, "--quicklook": quicklook},
                 {"IMAGE": image, "--model": model, "--rpc": None if rpc == "@image" else rpc,
                  "--dem": dem, "--geoid": geoid, "--refine-report": refine_report}, overwrite)
+    from ..io.image import read_image_info
     from ..open_model import model_for_image
 
-    geomodel = model_for_image(open_model(model=model, rpc=rpc, image=image), image,
-                               from_image=rpc == "@image",
+    geomodel = open_model(model=model, rpc=rpc, image=image)
+    info = read_image_info(image)  # once: the crop's offset and size, --height, the bands
+    geomodel = model_for_image(geomodel, image, from_image=rpc == "@image",
                                offset=tuple(image_offset) if image_offset else None,
                                say=(lambda s: None) if quiet else
-                               (lambda s: click.echo(s, err=True)))
+                               (lambda s: click.echo(s, err=True)), info=info)
     bar = ProgressLine("ortho", "tiles", enabled=not quiet and sys.stderr.isatty())
     bar.stage("planning")  # the model's device twin, the DEM, the output grid
 
@@ -151,11 +140,11 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
     if height is not None:
         from ..ortho.plan import flat_dem
 
-        surface = flat_dem(geomodel.for_image(*_size(image)), height, geoid)
+        surface = flat_dem(geomodel.for_image(*info.size), height, geoid)
         geoid = None
     try:
         rep = orthorectify(image, geomodel, surface, out, opts, geoid=geoid,
-                           progress=progress)
+                           progress=progress, info=info)
     finally:
         bar.close()
     if report:
@@ -164,7 +153,7 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
         from ..stac import ortho_item, write_item
 
         write_item(ortho_item(out, rep, geomodel, stac, image=image, geoid=geoid_given,
-                              when=when, accuracy=accuracy), stac)
+                              when=when, accuracy=accuracy, image_tags=info.tags), stac)
     if quicklook:
         from ..plots import quicklook as draw
 

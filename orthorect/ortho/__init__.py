@@ -42,9 +42,10 @@ def __getattr__(name: str):
 
 def orthorectify(image: str | os.PathLike, model, dem, out: str | os.PathLike,
                  opts: OrthoOptions | None = None, geoid: str | None = None,
-                 progress=None) -> dict:
+                 progress=None, info=None) -> dict:
     """Orthorectify ``image`` through ``model`` (a :class:`~orthorect.geomodel.GeoModel`) onto
-    ``dem`` (a path or a :class:`~orthorect.dem.Dem`) into the GeoTIFF ``out``.
+    ``dem`` (a path or a :class:`~orthorect.dem.Dem`) into the GeoTIFF ``out``. ``info``: the
+    image's :class:`~orthorect.io.image.ImageInfo` if the caller has read it (read once).
 
     Returns a report: output grid, timings, throughput, grid error per tile and overall.
     """
@@ -66,7 +67,7 @@ def orthorectify(image: str | os.PathLike, model, dem, out: str | os.PathLike,
                    "DEM": dem.source if isinstance(dem, Dem) else dem},
                   overwrite=True)
     with DEVICE_LOCK:
-        ps = PreparedScene(image, model, dem, opts, geoid)
+        ps = PreparedScene(image, model, dem, opts, geoid, info=info)
         try:
             return write_output(ps.plan, out, opts, ps.compute(ps.plan.tiles, progress), t_start)
         finally:  # after the writer is done: the reader's dataset closes in its own thread

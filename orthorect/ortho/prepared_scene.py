@@ -11,8 +11,6 @@ import os
 import threading
 
 import numpy as np
-import rasterio
-import rasterio.errors
 
 from ..dem import Dem
 from ..engine.device import get_engine
@@ -29,6 +27,7 @@ from ..engine.resample import (
 )
 from ..engine.tile import TileKernels
 from ..geomodel import GeoModel
+from ..io.image import ImageInfo, read_image_info
 from .bands import band_layout
 from .occlusion import OcclusionPass, wanted
 from .occlusion import apply as apply_occlusion
@@ -45,18 +44,17 @@ class PreparedScene:
     on the device, the output grid and the source reader."""
 
     def __init__(self, image: str | os.PathLike, model: GeoModel, dem: str | os.PathLike | Dem,
-                 opts: OrthoOptions, geoid: str | None = None):
+                 opts: OrthoOptions, geoid: str | None = None, info: ImageInfo | None = None):
+        """``info``: the image's :class:`~orthorect.io.image.ImageInfo` when the caller has
+        read it (the command line, a batch job); read here otherwise."""
         opts.validate()  # every option's rule (ortho/options.py), before any work
         self.opts = opts
         d = self.dem = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
-        try:
-            with rasterio.open(image) as src:
-                # the output's bands, type, colours and alpha from the image's (bands.py)
-                lay = self.layout = band_layout(src, opts)
-                self.bands, self.dtype, self.src_nodata = lay.count, lay.dtype, src.nodata
-                size = self.size = (src.height, src.width)
-        except rasterio.errors.RasterioIOError as exc:
-            raise OptionError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None
+        src = self.info = info if info is not None else read_image_info(image)
+        # the output's bands, type, colours and alpha from the image's (bands.py)
+        lay = self.layout = band_layout(src, opts)
+        self.bands, self.dtype, self.src_nodata = lay.count, lay.dtype, src.nodata
+        size = self.size = src.size
         check_nodata_option(opts.nodata, self.dtype)  # the output type now known: the image's
         model = self.model = model.for_image(*size)
         if size != (model.lines, model.samples):
