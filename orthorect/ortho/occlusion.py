@@ -15,15 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine.occlusion import HIDDEN, NO_DATA, VISIBLE, OcclusionKernel, los_grid
-from .options import OCCLUSION, OptionError, OrthoOptions
+from .options import OrthoOptions
 from .tiles import dem_range
-
-
-def check_occlusion(opts: OrthoOptions) -> None:
-    """``--occlusion`` must be one of :data:`~.options.OCCLUSION`."""
-    if opts.occlusion not in OCCLUSION:
-        raise OptionError(f"--occlusion must be one of {', '.join(OCCLUSION)}, got "
-                          f"{opts.occlusion!r}")
 
 
 def wanted(opts: OrthoOptions) -> bool:
