@@ -21,24 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
-# The I/O floor of the same job: read the whole source by windows and write an output of the
-# same grid, type, tiling and creation options as orthorect's, with no computation at all.
-IO_FLOOR = r"""
-import sys, warnings
-warnings.simplefilter("ignore")
-import numpy as np, rasterio
-from rasterio.windows import Window
-src, ref, out = sys.argv[1], sys.argv[2], sys.argv[3]
-with rasterio.open(ref) as r:
-    prof = r.profile
-with rasterio.open(src) as s, rasterio.open(out, "w", **prof) as o:
-    blocks = [w for _, w in o.block_windows(1)]
-    total = 0
-    for row in range(0, s.height, 512):
-        total += int(s.read(window=Window(0, row, s.width, min(512, s.height - row)))[0, 0, 0])
-    for w in blocks:
-        o.write(np.full((o.count, int(w.height), int(w.width)), total % 7, o.dtypes[0]), window=w)
-"""
+# The I/O floor of the same job (read the source, write the output's grid, no compute): the
+# same script as `orthorect bench` runs
+from orthorect.benchmark import IO_FLOOR
 
 RUN = r"""
 import sys, warnings

@@ -38,7 +38,7 @@ MEAN_DIFF_TOLERANCE = 0.05  # mean |difference| <= 5 % of the image's standard d
 
 # reads the whole source by windows and writes an output of the reference's grid, type, tiling
 # and creation options, no computation (the floor any tool pays for this job's I/O)
-_IO_FLOOR = r"""
+IO_FLOOR = r"""
 import sys, warnings
 warnings.simplefilter("ignore")
 import numpy as np, rasterio
@@ -150,7 +150,7 @@ def commands(scene: Scene, job: str, tool: str, out: Path, peers: dict[str, str]
                 str(scene.res), "-outputs.spacingy", str(-scene.res), "-elev.dem",
                 str(d / "otbdem"), "-interpolator", "linear"]
     if tool == "I/O floor":
-        return [sys.executable, "-c", _IO_FLOOR, str(d / "image_rpc.tif"), str(out.parent /
+        return [sys.executable, "-c", IO_FLOOR, str(d / "image_rpc.tif"), str(out.parent /
                 f"{job}-orthorect.tif"), str(out)]
     raise ValueError(f"unknown tool {tool!r}")
 
