@@ -92,14 +92,16 @@ def test_kernel_equals_numpy_twin(seed):
     cg, ur, uc, coords = _synthetic_tile(seed)
     h, w = coords.shape[:2]
     u_step = w - 1  # the 2 x 2 line-of-sight grid spans the tile
-    got = kern.tile_mask(cg, const_buffer(eng, coords.reshape(-1, 2)), h, w, (100, 100), ur, uc,
+    # a non-square image (100 lines, 80 samples: coordinates up to 100 in both, so samples
+    # beyond 80 are outside): lines and samples are not interchangeable
+    got = kern.tile_mask(cg, const_buffer(eng, coords.reshape(-1, 2)), h, w, (100, 80), ur, uc,
                          u_step=u_step)
-    want = occlusion_reference(z, cg, coords, (100, 100), ur, uc, u_step=u_step)
+    want = occlusion_reference(z, cg, coords, (100, 80), ur, uc, u_step=u_step)
     assert (got == 1).sum() > 50 and (got == 0).sum() > 50 and (got == 255).sum() > 20
     assert np.array_equal(got, want), f"{np.sum(got != want)} pixels differ"
     # a lower end of the march (the tile's reach) changes nothing when it bounds what is met
     top = float(np.nanmax(z))
-    again = kern.tile_mask(cg, const_buffer(eng, coords.reshape(-1, 2)), h, w, (100, 100), ur,
+    again = kern.tile_mask(cg, const_buffer(eng, coords.reshape(-1, 2)), h, w, (100, 80), ur,
                            uc, u_step=u_step, z_top=top)
     assert np.array_equal(again, got)
 

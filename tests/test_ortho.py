@@ -187,6 +187,8 @@ def test_kernels_against_numpy_twins(simulated):
     cgd, start = k.grid(buf, h, w, nodes, 16.0, hs[0], hs[1] - hs[0], keep=True)
     cgr = ref.ortho_grid(g, nodes, 16.0, hs[0], hs[1] - hs[0])
     assert np.nanmax(np.abs(cgd - cgr)) < 1e-8
+    only = k.grid(buf, h, w, nodes, 16.0, hs[0], hs[1] - hs[0])  # without keep: the array
+    assert isinstance(only, np.ndarray) and np.array_equal(only, cgd, equal_nan=True)
     # exact Newton started from the grid lands on the same solution as from the affine guess
     assert np.nanmax(np.abs(k.exact(cg, h, w, start=start) - c)) < 1e-6
 
