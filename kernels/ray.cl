@@ -22,10 +22,11 @@
  * from its tangent's two terms instead of atan2 + sin + cos, and cubes by multiplication
  * instead of pown. The same result to rounding (measured 4e-9 m from it and from ERFA; the
  * tests hold both to 1e-6 m of ERFA), ~6x faster on PoCL, where common.h's eight pown and
- * twelve trigonometric calls per point dominated the march. */
-inline double3 ray_ecef_to_geodetic(double3 p) {
+ * twelve trigonometric calls per point dominated the march. ray_bowring: the iteration, its
+ * latitude's tangent terms (nx, ny: lat = atan2(ny, nx)) and h; ray_ecef_to_geodetic adds the
+ * two atan2. */
+inline double3 ray_bowring(double3 p) {
     const double ep2 = WGS84_E2 / (1.0 - WGS84_E2);
-    double lon = atan2(p.y, p.x);
     double r = sqrt(p.x * p.x + p.y * p.y);
     double by = p.z * WGS84_A, bx = r * WGS84_B; /* tan beta = by / bx */
     double ny = 0.0, nx = 0.0;                   /* tan lat = ny / nx */
@@ -37,11 +38,33 @@ inline double3 ray_ecef_to_geodetic(double3 p) {
         by = (1.0 - WGS84_F) * ny; /* tan beta = (1 - f) tan lat */
         bx = nx;
     }
-    double lat = atan2(ny, nx);
     double k = 1.0 / sqrt(nx * nx + ny * ny);
     double sl = ny * k, cl = nx * k;
     double h = r * cl + p.z * sl - WGS84_A * sqrt(1.0 - WGS84_E2 * sl * sl);
-    return (double3)(lon, lat, h);
+    return (double3)(nx, ny, h); /* lat = atan2(ny, nx) */
+}
+
+inline double3 ray_ecef_to_geodetic(double3 p) {
+    double3 b = ray_bowring(p);
+    return (double3)(atan2(p.y, p.x), atan2(b.y, b.x), b.z);
+}
+
+/* atan2(y, x) for a small angle (|y / x| < 1e-2, x > 0) by its series (error < t^9 / 9, 1e-19
+ * rad), atan2 itself otherwise: PoCL's atan2 is 2/3 of a conversion's cost */
+inline double ray_small_atan2(double y, double x) {
+    double t = y / x;
+    if (!(x > 0.0 && t > -1e-2 && t < 1e-2)) return atan2(y, x);
+    double t2 = t * t;
+    return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 * (1.0 / 7.0))));
+}
+
+/* ray_ecef_to_geodetic of p near a point q whose conversion is g (lon, lat) with Bowring
+ * terms bq = ray_bowring(q): lon and lat as g's plus the small angles between them */
+inline double3 ray_geodetic_near(double3 p, double3 q, double3 bq, double3 g) {
+    double3 b = ray_bowring(p);
+    double dlon = ray_small_atan2(q.x * p.y - q.y * p.x, q.x * p.x + q.y * p.y);
+    double dlat = ray_small_atan2(b.y * bq.x - b.x * bq.y, b.x * bq.x + b.y * bq.y);
+    return (double3)(g.x + dlon, g.y + dlat, b.z);
 }
 
 /* unit ellipsoid normal at geodetic lon, lat (radians) */
@@ -239,9 +262,12 @@ inline double3 ray_intersect_pyramid(double3 s, double3 v, __global const float 
     double m_bot = ray_ellipsoid_scale(s, v, h_min - 2.0);
     const double span = m_bot - m_top;
     if (!(span > 0.0 && span < 20000.0)) return miss;
-    double3 ga = ray_ecef_to_geodetic(s + m_top * v);
-    double3 gb = ray_ecef_to_geodetic(s + m_bot * v);
-    double3 gm = ray_ecef_to_geodetic(s + (m_top + 0.5 * span) * v);
+    /* the middle point converted in full, the ends (and the hit) as angles from it */
+    const double3 pm = s + (m_top + 0.5 * span) * v;
+    const double3 bm = ray_bowring(pm);
+    const double3 gm = (double3)(atan2(pm.y, pm.x), atan2(bm.y, bm.x), bm.z);
+    double3 ga = ray_geodetic_near(s + m_top * v, pm, bm, gm);
+    double3 gb = ray_geodetic_near(s + m_bot * v, pm, bm, gm);
     if (!(ga.z > h_max + 0.5 && gb.z < h_min - 0.5)) return miss;
     double ra = (ga.y / DEG2RAD - lat0) / dlat - 0.5, ca = (ga.x / DEG2RAD - lon0) / dlon - 0.5;
     double rb = (gb.y / DEG2RAD - lat0) / dlat - 0.5, cb = (gb.x / DEG2RAD - lon0) / dlon - 0.5;
@@ -351,7 +377,7 @@ inline double3 ray_intersect_pyramid(double3 s, double3 v, __global const float 
     if (!IS_NUM(t_hit)) return miss;
     /* the exact excess there, one Newton step on it with the curve's slope */
     double m = m_top + t_hit * span;
-    double3 g = ray_ecef_to_geodetic(s + m * v);
+    double3 g = ray_geodetic_near(s + m * v, pm, bm, gm);
     double e = g.z - dem_bilinear(dem, rows, cols, (g.y / DEG2RAD - lat0) / dlat - 0.5,
                                   (g.x / DEG2RAD - lon0) / dlon - 0.5);
     if (!(RAY_ABS(e) < 1e-3)) return miss;

@@ -313,6 +313,20 @@ def test_dilated_max_is_the_4x4_window_maximum():
         np.testing.assert_array_equal(dilated_max(z), want)
 
 
+@pytest.mark.parametrize("name", ["city-aft-roll25", "natural-roll-30"])
+def test_geodetic_output_is_the_points_conversion(hard, name):
+    """``geodetic=True`` (the renderer's lon/lat: the pyramid path converts its hit relative to
+    the ray's middle point, small angles by series) is ERFA's conversion of the ECEF output."""
+    tm, dem, dev = hard[name]
+    line, sample = _points(seed=10, n=300)
+    p = intersect_dem_device(dev, line, sample, dem)
+    g = intersect_dem_device(dev, line, sample, dem, geodetic=True)
+    e_lon, e_lat, e_h = erfa.gc2gd(1, p)
+    assert np.max(np.abs(np.radians(g[:, 0]) - e_lon)) < 1e-13  # 1e-13 rad: 0.6 um
+    assert np.max(np.abs(np.radians(g[:, 1]) - e_lat)) < 1e-13
+    assert np.max(np.abs(g[:, 2] - e_h)) < 1e-6
+
+
 def test_unknown_method_is_refused(scenes):
     _, dem, dev = scenes["zy3-nadir"]
     with pytest.raises(ValueError, match="unknown ray method"):
