@@ -23,7 +23,11 @@ def _fbm(rng: np.random.Generator, ny: int, nx: int, beta: float) -> np.ndarray:
     spec.real *= amp
     spec.imag *= amp
     del amp
-    z = np.fft.irfft2(spec, s=(ny, nx))
+    # irfft2 as irfftn computes it (the inverse FFT along the rows, then the real inverse
+    # along the columns: bitwise the same values), the first in place: one spectrum-sized
+    # complex array less at the peak
+    np.fft.ifft(spec, axis=0, out=spec)
+    z = np.fft.irfft(spec, n=nx, axis=1)
     del spec
     z -= z.mean()
     z /= z.std()
