@@ -99,7 +99,7 @@ def test_writer_profile_by_hand():
     assert CRS.from_user_input(prof["crs"]) == CRS.from_user_input(CRS_)
     assert prof["nodata"] == 0.0 and prof["count"] == 4 and prof["dtype"] == "uint16"
     assert tuple(prof["transform"])[:6] == (2.0, 0.0, 500000.0, 0.0, -2.0, 4400000.0)
-    assert prof["photometric"] == "RGB" and prof["alpha"] == "UNASSOCIATED"
+    assert prof["photometric"] == "RGB" and prof["alpha"] == "NON-PREMULTIPLIED"
     assert prof["compress"] == "DEFLATE" and prof["tiled"] == "YES" and prof["PREDICTOR"] == "2"
     assert "COMPRESS" not in prof and "TILED" not in prof
     assert (prof["blockxsize"], prof["blockysize"]) == (512, 512)

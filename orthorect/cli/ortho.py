@@ -99,6 +99,8 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
                                       "occlusion-mask": occlusion_mask})
     if (dem is None) == (height is None):
         raise click.UsageError("give exactly one of --dem DEM and --height H")
+    if height is not None and opts.dem_fill is not None:  # a flat surface has no holes, no ends
+        raise click.UsageError("--dem-fill fills a DEM's holes and ends; --height H has none")
     if (when or refine_report) and stac is None:
         raise click.UsageError("--datetime and --refine-report are the STAC Item's: they go "
                                "with --stac FILE")

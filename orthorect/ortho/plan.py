@@ -63,7 +63,8 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
         bounds = opts.bounds
         w, s, e, n = bounds
         if w >= scene[2] or e <= scene[0] or s >= scene[3] or n <= scene[1]:
-            raise OptionError(f"--bounds {w:g} {s:g} {e:g} {n:g}: outside the scene, whose "
+            name = "--bounds" if opts.tap else "--te"  # as the user gave them (tap: snapped)
+            raise OptionError(f"{name} {w:g} {s:g} {e:g} {n:g}: outside the scene, whose "
                              f"footprint spans x {scene[0]:.1f}..{scene[2]:.1f}, y "
                              f"{scene[1]:.1f}..{scene[3]:.1f} in {crs.to_string()}")
     check_output_size(bounds, res, opts)
@@ -91,6 +92,14 @@ def check_output_size(bounds, res: float, opts: OrthoOptions) -> None:
         raise OptionError(f"--res {res:g}: the output would be {mpx:.3g} Mpx, more than "
                           f"--max-output-mpx {opts.max_output_mpx:g}; give a coarser --res, "
                           "smaller --bounds or raise the limit")
+
+#: GDAL's COG creation options that its GTiff driver does not know (GDAL 3.6-3.10 lists):
+#: not given to the temporary GeoTIFF of ``--cog`` (GTiff warned "does not support").
+COG_ONLY = frozenset({
+    "ADD_ALPHA", "ALIGNED_LEVELS", "BLOCKSIZE", "EXTENT", "LEVEL", "OVERVIEWS",
+    "OVERVIEW_COMPRESS", "OVERVIEW_COUNT", "OVERVIEW_PREDICTOR", "OVERVIEW_QUALITY",
+    "OVERVIEW_RESAMPLING", "QUALITY", "RES", "RESAMPLING", "TARGET_SRS", "TILING_SCHEME",
+    "WARP_RESAMPLING", "ZOOM_LEVEL", "ZOOM_LEVEL_STRATEGY"})
 
 
 @dataclass
@@ -126,9 +135,11 @@ class OutputPlan:
         if colorinterp and colorinterp[:3] == ["red", "green", "blue"]:
             profile["photometric"] = "RGB"
         if colorinterp and colorinterp[-1] == "alpha":  # the TIFF's ExtraSamples say alpha
-            profile["alpha"] = "UNASSOCIATED"
+            profile["alpha"] = "NON-PREMULTIPLIED"  # GDAL's name of unassociated alpha
+        # with --cog this GTiff is the COG driver's input: the COG's own options are its alone
         profile.update({k.lower() if k.lower() in ("compress", "tiled") else k: v
-                        for k, v in opts.creation_options.items()})
+                        for k, v in opts.creation_options.items()
+                        if not (opts.cog and k.upper() in COG_ONLY)})
         return cls(profile=profile, tiles=grid.tiles(opts.tile), crs=grid.crs.to_string(),
                    res=grid.res, width=grid.width, height=grid.height,
                    bounds=[grid.west, grid.north - grid.height * grid.res,

@@ -1,0 +1,83 @@
+"""Regression tests of the defects the review of the session's changes found (H7): each test
+fails on the code before its fix."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+import rasterio
+from click.testing import CliRunner
+from rasterio.enums import ColorInterp
+
+from orthorect.cli import main
+
+
+@pytest.fixture(scope="module")
+def rgba(simulated, tmp_path_factory):
+    """A simulated scene and an RGBA copy of its image (uint16, alpha 0 on the first 10
+    samples, 255 elsewhere: GDAL reads any non-zero alpha as valid)."""
+    d = simulated("zy3-nadir", 3, lines=64, samples=64)
+    with rasterio.open(d / "image.tif") as src:
+        a, prof = src.read(1), src.profile
+    prof.update(count=4)
+    path = tmp_path_factory.mktemp("review") / "rgba.tif"
+    alpha = np.full(a.shape, 255, a.dtype)
+    alpha[:, :10] = 0
+    with rasterio.open(path, "w", **prof) as dst:
+        dst.write(np.stack([a, a // 2, a // 3, alpha]))
+        dst.colorinterp = [ColorInterp.red, ColorInterp.green, ColorInterp.blue,
+                           ColorInterp.alpha]
+    return d, path
+
+
+def _ortho(d, image, out, *extra):
+    return CliRunner().invoke(main, ["ortho", str(image), "--model", str(d / "truth.json"),
+                                     "--dem", str(d / "dem.tif"), "-o", str(out),
+                                     "--overwrite", *extra])
+
+
+@pytest.mark.parametrize("extra", [[], ["--cog", "--co", "BLOCKSIZE=128",
+                                        "--co", "OVERVIEW_RESAMPLING=AVERAGE"]])
+def test_alpha_and_cog_options_raise_no_gdal_warning(rgba, tmp_path, monkeypatch, caplog,
+                                                     extra):
+    """An output with an alpha band asked GDAL for ALPHA=UNASSOCIATED (not one of GDAL's
+    values: a warning on every RGBA or --dst-alpha run); --cog gave the COG driver's own
+    options (BLOCKSIZE ...) to the temporary GTiff too ('driver GTiff does not support')."""
+    import orthorect.io.raster as raster
+
+    monkeypatch.setattr(raster, "_SAID", set())  # GDAL warnings are said once per process
+    d, image = rgba
+    out = tmp_path / "o.tif"
+    with caplog.at_level(logging.WARNING, logger="orthorect"):
+        r = _ortho(d, image, out, *extra)
+    assert r.exit_code == 0, r.output
+    said = [m for m in caplog.messages if "GDAL" in m]
+    assert said == [], said
+    with rasterio.open(out) as ds:
+        assert ds.colorinterp[-1] == ColorInterp.alpha and ds.count == 4
+        assert ds.read(4)[ds.read(1) > 0].min() > 0  # alpha: valid where data
+        if extra:
+            assert ds.block_shapes[0] == (128, 128)
+            assert ds.tags(ns="IMAGE_STRUCTURE").get("LAYOUT") == "COG"
+
+
+def test_te_outside_the_scene_names_te(rgba, tmp_path):
+    """``--te`` outside the footprint was refused as ``--bounds``, an option not given."""
+    d, _ = rgba
+    r = _ortho(d, d / "image.tif", tmp_path / "o.tif", "--te", "1", "2", "3", "4",
+               "--res", "2")
+    assert r.exit_code != 0 and "--te 1 2 3 4: outside the scene" in r.output, r.output
+    assert not (tmp_path / "o.tif").exists()
+
+
+def test_dem_fill_with_height_is_refused(rgba, tmp_path):
+    """``--dem-fill`` with ``--height``: a flat surface has no holes; it 'filled' cells beyond
+    the flat surface's ends and said so, a warning about nothing the user has."""
+    d, _ = rgba
+    r = CliRunner().invoke(main, ["ortho", str(d / "image.tif"), "--model",
+                                  str(d / "truth.json"), "--height", "100", "--dem-fill", "5",
+                                  "-o", str(tmp_path / "o.tif")])
+    assert r.exit_code == 2 and "--dem-fill" in r.output and "--height" in r.output, r.output
+    assert not (tmp_path / "o.tif").exists()
