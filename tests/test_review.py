@@ -81,3 +81,35 @@ def test_dem_fill_with_height_is_refused(rgba, tmp_path):
                                   "-o", str(tmp_path / "o.tif")])
     assert r.exit_code == 2 and "--dem-fill" in r.output and "--height" in r.output, r.output
     assert not (tmp_path / "o.tif").exists()
+
+
+@pytest.mark.parametrize("case", ["float32-rgba", "uint16-5-bands", "int16-occlusion"])
+def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, case):
+    """GDAL takes the alpha band as the mask only of 2- or 4-band Byte/UInt16 datasets: a
+    Float32 RGBA, a 4-band multispectral image with --dst-alpha (5 bands) or an Int16 output
+    read as all valid (no mask; the STAC footprint the whole rectangle, the quicklook opaque)."""
+    from rasterio.enums import MaskFlags
+
+    d, image = rgba
+    extra = ["-ot", "Float32"]
+    if case == "uint16-5-bands":
+        with rasterio.open(image) as src:
+            a, prof = src.read(), src.profile
+        image = tmp_path / "ms4.tif"
+        with rasterio.open(image, "w", **prof) as dst:  # 4 data bands: no alpha here
+            dst.write(np.stack([a[0], a[1], a[2], a[0] // 4]))
+        extra = ["--dst-alpha"]
+    elif case == "int16-occlusion":
+        d = simulated("zy3-nadir", 5, lines=64, samples=64, terrain="city", roll=22.0)
+        image, extra = d / "image.tif", ["--dst-alpha", "-ot", "Int16", "--occlusion", "mask"]
+    out = tmp_path / "o.tif"
+    r = _ortho(d, image, out, *extra)
+    assert r.exit_code == 0, r.output
+    with rasterio.open(out) as ds:
+        assert ds.colorinterp[-1] == ColorInterp.alpha
+        assert MaskFlags.per_dataset in ds.mask_flag_enums[0]
+        alpha, mask = ds.read(ds.count), ds.dataset_mask()
+    assert np.array_equal(mask > 0, alpha > 0)
+    assert 0.05 < (mask == 0).mean() < 0.9  # the test is not vacuous: both kinds occur
+    if case == "int16-occlusion":  # hidden pixels have data yet are masked
+        assert "hidden" in r.output

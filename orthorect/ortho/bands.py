@@ -31,6 +31,14 @@ def alpha_max(dtype: str) -> float:
     return 255.0
 
 
+def alpha_is_mask(dtype: str, count: int) -> bool:
+    """Whether GDAL reads the last band of a ``count``-band output as its mask: only the alpha
+    of grey + alpha or RGB + alpha (2 or 4 bands) of Byte or UInt16 (GDAL's
+    ``GDALRasterBand::GetMaskFlags``, RFC 15). Otherwise GDAL says every pixel is valid, so
+    the writer adds a per-dataset mask band equal to alpha > 0."""
+    return count in (2, 4) and np.dtype(dtype).name in ("uint8", "uint16")
+
+
 @dataclass
 class BandLayout:
     """How the image's bands become the output's (0-based band indexes)."""

@@ -28,7 +28,7 @@ from ..engine.resample import (
 from ..engine.tile import TileKernels
 from ..geomodel import GeoModel
 from ..io.image import ImageInfo, read_image_info
-from .bands import band_layout
+from .bands import alpha_is_mask, band_layout
 from .occlusion import OcclusionPass, wanted
 from .occlusion import apply as apply_occlusion
 from .options import OptionError, OrthoOptions
@@ -140,6 +140,9 @@ class PreparedScene:
             if self.occ is not None:  # the tile's hidden pixels (computed with its geometry)
                 block = apply_occlusion(opts, block, tg.report.occlusion, tg.report, fill,
                                         lay.alpha, nodata)
+            if lay.alpha and not alpha_is_mask(self.dtype, bands):  # GDAL ignores this alpha
+                tg.report.dataset_mask = np.where(block[-1] > 0, 255, 0).astype(
+                    np.uint8).reshape(hh, ww)
             return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
 
         pending = None
