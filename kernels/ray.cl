@@ -9,7 +9,12 @@
  * max(d / rate, min_step) with rate = 1.05 (cos theta + G sin theta) (theta the ray's
  * angle from the vertical at the start, G the steepest DEM slope), one cell where the DEM has
  * no height; the first step that ends at or below the surface brackets the crossing, which is
- * bisected to hit_tol metres along the ray. No crossing -> NaN.
+ * bisected to hit_tol metres along the ray. No crossing -> NaN. (method 0 of ray_dem)
+ *
+ * method 1 (the default of the host, the simulator's renderer): the MAX-HEIGHT PYRAMID march
+ * further down (ray_intersect_pyramid), the same first crossing without a step size; the safe
+ * march takes the rays it does not model. The numpy twin stays the safe march: the tests
+ * compare the two on sampled rays of natural, city and off-nadir scenes.
  *
  * The DEM window is float32, ellipsoidal heights (the geoid already added on the host), NaN
  * for nodata, on a lon/lat grid in degrees: cell (r, c) has its centre at
