@@ -363,3 +363,31 @@ def test_rendered_image_is_the_reference_on_sampled_pixels(simulated, kw):
     near = np.abs(np.abs(want - np.floor(want)) - 0.5) < 0.05
     assert np.all(off[~near] == 0), np.flatnonzero(off[~near])
     assert np.all(off <= 1)
+
+
+def test_roof_texture_by_rows_and_columns_is_the_full_grid_lookup():
+    """The roofs painted on the texture (city scenes) from per-row / per-column DEM cells on a
+    lon/lat DEM: the same texture as the full-grid lookup (kept for projected DEMs)."""
+    from orthorect.simulate import roof_texture
+
+    rng = np.random.default_rng(13)
+    roofs = rng.uniform(size=(60, 50)) < 0.4
+    tex = rng.uniform(0, 1000, (130, 110)).astype(np.float32)
+    ttr = Affine(0.5e-5, 0, 112.8, 0, -0.5e-5, 35.4)
+    from pyproj import Transformer
+
+    x0, y0 = Transformer.from_crs("EPSG:4326", "EPSG:32649", always_xy=True).transform(
+        112.8, 35.4)
+    for tr, crs in [(Affine(1e-5, 0, 112.8, 0, -1e-5, 35.4), "EPSG:4326"),
+                    (Affine(1.0, 0, x0 - 5.0, 0, -1.0, y0 + 5.0), "EPSG:32649")]:
+        dem = Dem(Grid(np.zeros(roofs.shape), tr, crs, "d"))
+        want = tex.copy()
+        lon = ttr.c + (np.arange(110) + 0.5) * ttr.a
+        lat = ttr.f + (np.arange(130) + 0.5) * ttr.e
+        row, col = dem.grid.pixel(*np.meshgrid(lon, lat))
+        on = roofs[np.clip(np.rint(row), 0, 59).astype(int),
+                   np.clip(np.rint(col), 0, 49).astype(int)]
+        want[on] = 0.35 * want[on] + 600.0
+        got = roof_texture(tex, ttr, dem, roofs)
+        assert 0.1 < on.mean() < 0.9, crs
+        np.testing.assert_array_equal(got, want)

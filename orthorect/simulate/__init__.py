@@ -129,12 +129,24 @@ def roof_texture(tex: np.ndarray, ttr, dem: Dem, roofs: np.ndarray) -> np.ndarra
     lon = ttr.c + (np.arange(nx) + 0.5) * ttr.a
     lat = ttr.f + (np.arange(ny) + 0.5) * ttr.e
     out = tex.copy()
+
+    def cells(row, col):
+        return (np.clip(np.rint(row), 0, roofs.shape[0] - 1).astype(int),
+                np.clip(np.rint(col), 0, roofs.shape[1] - 1).astype(int))
+
+    # a lon/lat DEM: its row is a function of the latitude alone, its column of the longitude
+    # (the same numbers as on the full grids, one texture row / column each)
+    row_r, col_r = dem.grid.pixel(np.full(ny, lon[0]), lat)
+    row_c, col_c = dem.grid.pixel(lon, np.full(nx, lat[0]))
+    separable = (dem.grid.crs.is_geographic and np.all(col_r == col_r[0])
+                 and np.all(row_c == row_c[0]))
+    ri1, ci1 = cells(row_r, col_c)
     for r0 in range(0, ny, 256):
-        lo, la = np.meshgrid(lon, lat[r0:r0 + 256])
-        row, col = dem.grid.pixel(lo, la)
-        ri = np.clip(np.rint(row), 0, roofs.shape[0] - 1).astype(int)
-        ci = np.clip(np.rint(col), 0, roofs.shape[1] - 1).astype(int)
-        on = roofs[ri, ci]
+        if separable:
+            on = roofs[ri1[r0:r0 + 256, None], ci1[None, :]]
+        else:
+            lo, la = np.meshgrid(lon, lat[r0:r0 + 256])
+            on = roofs[cells(*dem.grid.pixel(lo, la))]
         out[r0:r0 + 256][on] = 0.35 * out[r0:r0 + 256][on] + 600.0
     return out
 
