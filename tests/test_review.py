@@ -17,7 +17,7 @@ from orthorect.cli import main
 @pytest.fixture(scope="module")
 def rgba(simulated, tmp_path_factory):
     """A simulated scene and an RGBA copy of its image (uint16, alpha 0 on the first 10
-    samples, 255 elsewhere: GDAL reads any non-zero alpha as valid)."""
+    samples, 255 elsewhere: bands.py takes any non-zero alpha as valid)."""
     d = simulated("zy3-nadir", 3, lines=64, samples=64)
     with rasterio.open(d / "image.tif") as src:
         a, prof = src.read(1), src.profile
@@ -113,3 +113,19 @@ def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, 
     assert 0.05 < (mask == 0).mean() < 0.9  # the test is not vacuous: both kinds occur
     if case == "int16-occlusion":  # hidden pixels have data yet are masked
         assert "hidden" in r.output
+
+
+@pytest.mark.parametrize("extra,says", [
+    (["--co", "COMPRESS=JPEG"], "--co COMPRESS=JPEG: JPEGSetupEncode"),  # 16-bit JPEG
+    (["--cog", "--co", "TILING_SCHEME=NOPE"], "--cog: GDAL cannot write the output with"),
+    (["--cog", "--co", "BLOCKSIZE=100"], "--co BLOCKSIZE=100 with --cog: a COG's tiles are"),
+])
+def test_creation_options_gdal_refuses_late_are_one_line(rgba, tmp_path, extra, says):
+    """Creation options GDAL refuses only when writing tiles or the COG (not when creating
+    the file) ended in a traceback (rasterio's 'Write failed', a CPLE error) after all the
+    work; now one line naming them (BLOCKSIZE checked before any work), nothing left."""
+    d, _ = rgba
+    r = _ortho(d, d / "image.tif", tmp_path / "o.tif", *extra)
+    assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
+    assert says in r.output and "Traceback" not in r.output, r.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

@@ -262,6 +262,12 @@ def check_together(values: dict) -> None:
         raise OptionError(f"--tile {tile} with --cog: a COG's tiles are a multiple of 16 px",
                           key="tile", detail=f"{tile} with cog: a COG's tiles are a multiple "
                           "of 16 px")
+    bs = (values.get("co") or {}).get("BLOCKSIZE")  # the COG's own tile size (GDAL's COG)
+    if values.get("cog") and bs is not None and not (
+            str(bs).isdigit() and int(bs) > 0 and int(bs) % 16 == 0):
+        raise OptionError(f"--co BLOCKSIZE={bs} with --cog: a COG's tiles are a multiple of "
+                          "16 px", key="co", detail=f"BLOCKSIZE={bs} with cog: a COG's tiles "
+                          "are a multiple of 16 px")
 
 
 @dataclass

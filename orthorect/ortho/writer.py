@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import rasterio
 import rasterio.errors
+from rasterio._err import CPLE_BaseError  # GDAL's errors (rasterio.errors does not export it)
 from rasterio.windows import Window
 
 from ..io.raster import atomic_path, gdal_warnings
@@ -98,13 +99,13 @@ def _write(plan: OutputPlan, out: Path, tmp_out: Path, opts: OrthoOptions, block
                     writes.append(writer.submit(_write_tile, dst, mdst, block, rep,
                                                 Window(c0, r0, ww, hh)))
                     if len(writes) > 4:  # the writer keeps up; bound what waits for it
-                        writes.pop(0).result()
+                        _written(writes.pop(0), out, opts)
             finally:  # a failed write: stop the producer now
                 close = getattr(blocks, "close", None)
                 if close is not None:
                     close()
             for w in writes:
-                w.result()
+                _written(w, out, opts)
             if len(reports) != len(plan.tiles):
                 raise OrthoError(f"{out}: {len(reports)} tiles written of {len(plan.tiles)}")
             summary = _summary(reports, opts, plan.meta)
@@ -120,6 +121,23 @@ def _write(plan: OutputPlan, out: Path, tmp_out: Path, opts: OrthoOptions, block
         if opts.cog:
             _to_cog(tmp, opts)
     return summary
+
+
+def _gdal_refused(what: str, opts: OrthoOptions, exc: Exception) -> OptionError:
+    """GDAL's refusal to write with the user's creation options, as one line naming them (a
+    JPEG of 16-bit values ...), not a traceback."""
+    co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
+    cause = exc.__cause__ or exc  # rasterio's 'Write failed' hides GDAL's reason there
+    return OptionError(f"{what}: GDAL cannot write the output"
+                       f"{' with ' + co if co else ''}: {cause}")
+
+
+def _written(write: cf.Future, out: Path, opts: OrthoOptions) -> None:
+    """Wait for one tile's write; GDAL's refusal is an :class:`OptionError`."""
+    try:
+        write.result()
+    except (rasterio.errors.RasterioError, CPLE_BaseError) as exc:
+        raise _gdal_refused(f"--out {out}", opts, exc) from None
 
 
 def _create(tmp: Path, out: Path, plan: OutputPlan, opts: OrthoOptions):
@@ -179,6 +197,8 @@ def _to_cog(tmp: Path, opts: OrthoOptions) -> None:
         with gdal_warnings("--cog"):
             rio_copy(tmp, cog_tmp, driver="COG", **cog_options(opts))
         os.replace(cog_tmp, tmp)
+    except (rasterio.errors.RasterioError, CPLE_BaseError) as exc:
+        raise _gdal_refused("--cog", opts, exc) from None
     finally:
         if cog_tmp.exists():
             cog_tmp.unlink()
