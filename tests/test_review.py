@@ -116,14 +116,19 @@ def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, 
 
 
 @pytest.mark.parametrize("extra,says", [
-    (["--co", "COMPRESS=JPEG"], "--co COMPRESS=JPEG: JPEGSetupEncode"),  # 16-bit JPEG
+    (["--co", "COMPRESS=JPEG"], "(--co COMPRESS=JPEG): JPEGSetupEncode"),  # 16-bit JPEG
+    # tiles smaller than the 512 px GTiff blocks: the codec failed at the close, silently;
+    # the output was renamed as complete with every pixel 0
+    (["--co", "COMPRESS=JPEG", "--tile", "64"], "(--co COMPRESS=JPEG): JPEGSetupEncode"),
+    (["--co", "COMPRESS=WEBP", "--tile", "64"], "(--co COMPRESS=WEBP): "),
     (["--cog", "--co", "TILING_SCHEME=NOPE"], "--cog: GDAL cannot write the output with"),
     (["--cog", "--co", "BLOCKSIZE=100"], "--co BLOCKSIZE=100 with --cog: a COG's tiles are"),
 ])
 def test_creation_options_gdal_refuses_late_are_one_line(rgba, tmp_path, extra, says):
     """Creation options GDAL refuses only when writing tiles or the COG (not when creating
     the file) ended in a traceback (rasterio's 'Write failed', a CPLE error) after all the
-    work; now one line naming them (BLOCKSIZE checked before any work), nothing left."""
+    work, or in an empty output; now one line naming them (a block written in memory before
+    any work, BLOCKSIZE checked), nothing left."""
     d, _ = rgba
     r = _ortho(d, d / "image.tif", tmp_path / "o.tif", *extra)
     assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output

@@ -145,11 +145,34 @@ def _create(tmp: Path, out: Path, plan: OutputPlan, opts: OrthoOptions):
     naming the option and the user's path (before any tile is computed)."""
     try:
         with gdal_warnings(f"--out {out}"):
+            _probe(plan, out, opts)
             return rasterio.open(tmp, "w", **plan.profile)
-    except (rasterio.errors.RasterioError, ValueError) as exc:
+    except (rasterio.errors.RasterioError, CPLE_BaseError, ValueError) as exc:
         co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
         raise OptionError(f"--out {out}: GDAL cannot create it with these options"
-                         f"{' (' + co + ')' if co else ''}: {exc}") from None
+                         f"{' (' + co + ')' if co else ''}: {exc.__cause__ or exc}") from None
+
+
+def _probe(plan: OutputPlan, out: Path, opts: OrthoOptions) -> None:
+    """Write one 16 x 16 block of the output's profile in memory and read it back: GDAL
+    reports a codec's refusal (``--co COMPRESS=JPEG`` of 16-bit values ...) when it flushes a
+    block, and when that is at the file's close rasterio raises nothing: the output was
+    renamed as complete holding no pixel (tiles smaller than the GTiff blocks)."""
+    from rasterio.io import MemoryFile
+
+    prof = {**plan.profile, "width": 16, "height": 16, "blockxsize": 16, "blockysize": 16,
+            "BIGTIFF": "NO"}
+    block = np.full((prof["count"], 16, 16), 100, dtype=prof["dtype"])
+    with MemoryFile() as mem:
+        with mem.open(**prof) as dst:
+            dst.write(block)
+        with mem.open() as src:
+            back = src.read()
+    if not np.any(back):
+        co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
+        raise OptionError(f"--out {out}: GDAL wrote no pixel with these options"
+                          f"{' (' + co + ')' if co else ''}: its codec refused the "
+                          f"{prof['count']} band(s) of {prof['dtype']} (JPEG and WEBP take Byte)")
 
 
 def _describe(dst, plan: OutputPlan) -> None:
