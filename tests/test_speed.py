@@ -83,6 +83,16 @@ def _three_kernels(kern, cg, height, width, nodes, step, h0, dh, src, code, nd, 
     return vals if on_device else to_dtype(vals, dt, dst_nd)
 
 
+def _case(dtype, bands, method, with_nd, geoid, hw, step, levels):
+    """One case's tile, source (and its nodata), output nodata and kernels (seeded per case)."""
+    seed = zlib.crc32(repr((dtype, bands, method, hw)).encode()) % 1000  # fixed per case
+    cg, dem, nodes, step, h0, dh = _tile(*hw, step, levels, geoid, seed)
+    src, nd = _source(dtype, bands, with_nd, seed)
+    dst_nd = float("nan") if dtype == "float32" else 0.0
+    return cg, dem, nodes, step, h0, dh, src, nd, dst_nd, TileKernels(None, dem,
+                                                                      engine=get_engine())
+
+
 CASES = [  # dtype, bands, method, source nodata, geoid, (height, width), grid step, levels
     ("uint16", 1, "bilinear", False, False, (37, 83), 16.0, 3),
     ("uint16", 2, "bilinear", True, True, (50, 64), 32.0, 5),
@@ -99,11 +109,8 @@ CASES = [  # dtype, bands, method, source nodata, geoid, (height, width), grid s
 def test_fused_pass_equals_the_three_kernels(dtype, bands, method, with_nd, geoid, hw, step,
                                              levels):
     height, width = hw
-    seed = zlib.crc32(repr((dtype, bands, method, hw)).encode()) % 1000  # fixed per case
-    cg, dem, nodes, step, h0, dh = _tile(height, width, step, levels, geoid, seed)
-    src, nd = _source(dtype, bands, with_nd, seed)
-    dst_nd = float("nan") if dtype == "float32" else 0.0
-    kern = TileKernels(None, dem, engine=get_engine())
+    cg, dem, nodes, step, h0, dh, src, nd, dst_nd, kern = _case(dtype, bands, method, with_nd,
+                                                               geoid, hw, step, levels)
     code = METHODS[method]
     want = _three_kernels(kern, cg, height, width, nodes, step, h0, dh, src, code, nd, dst_nd)
     got = grid_resample(kern, cg, height, width, nodes, step, h0, dh, src, WIN[0], WIN[2],
@@ -127,11 +134,8 @@ def test_fused_pass_equals_the_three_kernels(dtype, bands, method, with_nd, geoi
 def test_fused_pass_against_the_numpy_twins(dtype, bands, method, with_nd, geoid, hw, step,
                                             levels):
     height, width = hw
-    seed = zlib.crc32(repr((dtype, bands, method, hw)).encode()) % 1000  # fixed per case
-    cg, dem, nodes, step, h0, dh = _tile(height, width, step, levels, geoid, seed)
-    src, nd = _source(dtype, bands, with_nd, seed)
-    dst_nd = float("nan") if dtype == "float32" else 0.0
-    kern = TileKernels(None, dem, engine=get_engine())
+    cg, dem, nodes, step, h0, dh, src, nd, dst_nd, kern = _case(dtype, bands, method, with_nd,
+                                                               geoid, hw, step, levels)
     got = grid_resample(kern, cg, height, width, nodes, step, h0, dh, src, WIN[0], WIN[2],
                         IMG[0], IMG[1], METHODS[method], nd, dst_nd)
     h = refo.pixel_geodetic(cg, dem, height, width)[..., 2]
