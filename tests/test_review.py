@@ -83,7 +83,8 @@ def test_dem_fill_with_height_is_refused(rgba, tmp_path):
     assert not (tmp_path / "o.tif").exists()
 
 
-@pytest.mark.parametrize("case", ["float32-rgba", "uint16-5-bands", "int16-occlusion"])
+@pytest.mark.parametrize("case", ["float32-rgba", "uint16-5-bands", "int16-occlusion",
+                                  "int8"])
 def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, case):
     """GDAL takes the alpha band as the mask only of 2- or 4-band Byte/UInt16 datasets: a
     Float32 RGBA, a 4-band multispectral image with --dst-alpha (5 bands) or an Int16 output
@@ -99,6 +100,8 @@ def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, 
         with rasterio.open(image, "w", **prof) as dst:  # 4 data bands: no alpha here
             dst.write(np.stack([a[0], a[1], a[2], a[0] // 4]))
         extra = ["--dst-alpha"]
+    elif case == "int8":  # alpha_max was 255 for Int8 too: -1 once cast, all transparent
+        image, extra = d / "image.tif", ["--dst-alpha", "-ot", "Int8"]
     elif case == "int16-occlusion":
         d = simulated("zy3-nadir", 5, lines=64, samples=64, terrain="city", roll=22.0)
         image, extra = d / "image.tif", ["--dst-alpha", "-ot", "Int16", "--occlusion", "mask"]
@@ -110,6 +113,9 @@ def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, 
         assert MaskFlags.per_dataset in ds.mask_flag_enums[0]
         alpha, mask = ds.read(ds.count), ds.dataset_mask()
     assert np.array_equal(mask > 0, alpha > 0)
+    assert set(np.unique(alpha)) == {0, 127 if case == "int8" else
+                                     255 if case == "float32-rgba" else 65535 if
+                                     case == "uint16-5-bands" else 32767}
     assert 0.05 < (mask == 0).mean() < 0.9  # the test is not vacuous: both kinds occur
     if case == "int16-occlusion":  # hidden pixels have data yet are masked
         assert "hidden" in r.output

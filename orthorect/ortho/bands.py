@@ -24,9 +24,10 @@ log = logging.getLogger("orthorect.ortho")
 
 def alpha_max(dtype: str) -> float:
     """The alpha of a valid pixel: 255 for Byte and for floats (``gdalwarp -dstalpha``'s
-    default), the type's largest value for the wider integers (65535 for UInt16)."""
+    default), the type's largest value for the other integers (65535 for UInt16, 127 for
+    Int8, whose 255 wrapped to -1: every pixel transparent)."""
     dt = np.dtype(dtype)
-    if dt.kind in "iu" and dt.itemsize > 1:
+    if dt.kind in "iu" and dt != np.uint8:
         return float(np.iinfo(dt).max)
     return 255.0
 
