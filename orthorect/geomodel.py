@@ -38,6 +38,16 @@ def dem_bounds(dem: Dem) -> tuple[float, float, float, float]:
     return min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1)
 
 
+def dem_extent(dem: Dem) -> str:
+    """The DEM's extent in words: ``lon W..E, lat S..N`` for a lon/lat DEM, else ``x W..E,
+    y S..N in <CRS>`` (a UTM DSM's metres were once labelled lon/lat)."""
+    w, s, e, n = dem_bounds(dem)
+    crs = dem.grid.crs
+    if crs.is_geographic:
+        return f"lon {w:.5f}..{e:.5f}, lat {s:.5f}..{n:.5f}"
+    return f"x {w:.1f}..{e:.1f}, y {s:.1f}..{n:.1f} in {crs.to_string()}"
+
+
 def border_points(lines: int, samples: int, n: int = 24) -> tuple[np.ndarray, np.ndarray]:
     """``4 n`` image points along the border of the pixel-centre rectangle, clockwise."""
     lm, sm = lines - 1.0, samples - 1.0
@@ -135,12 +145,10 @@ class GeoModel(ABC):
         lon, lat, _ = self.to_ground_dem(ll, ss, dem, extrapolate=True)
         if not np.all(np.isfinite(lon) & np.isfinite(lat)):
             bad = int(np.sum(~(np.isfinite(lon) & np.isfinite(lat))))
-            w, s, e, nn = dem_bounds(dem)
             raise FootprintError(
                 f"{dem.source}: the DEM does not cover the image footprint ({bad} of "
-                f"{ll.size} border rays miss it or end in its holes; DEM spans lon "
-                f"{w:.5f}..{e:.5f}, lat {s:.5f}..{nn:.5f}; --dem-fill H gives a height where "
-                "it has none)")
+                f"{ll.size} border rays miss it or end in its holes; DEM spans "
+                f"{dem_extent(dem)}; --dem-fill H gives a height where it has none)")
         return lon, lat
 
     def gsd(self, h: float = 0.0) -> tuple[float, float]:

@@ -140,3 +140,22 @@ def test_creation_options_gdal_refuses_late_are_one_line(rgba, tmp_path, extra, 
     assert r.exit_code == 2 and isinstance(r.exception, SystemExit), r.output
     assert says in r.output and "Traceback" not in r.output, r.output
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_projected_dem_extent_is_not_called_lon_lat(simulated, tmp_path):
+    """A UTM DSM that misses the footprint was said to span 'lon 462193.2..' (metres)."""
+    from orthorect.dem import Dem, Grid
+    from orthorect.errors import OrthorectError
+    from orthorect.geomodel import dem_extent
+    from orthorect.model.sensor import SensorModel
+    from orthorect.scene.io import load
+
+    d = simulated("zy3-nadir", 3, lines=64, samples=64, dem_crs="utm")
+    dem = Dem.open(d / "dem.tif")
+    assert dem_extent(dem).startswith("x ") and "in EPSG:326" in dem_extent(dem)
+    g = dem.grid
+    half = Dem(Grid(g.data[:, : g.data.shape[1] // 4], g.transform, g.crs, "cut.tif"))
+    with pytest.raises(OrthorectError, match=r"DEM spans x [0-9.]+\.\.[0-9.]+, y .* in EPSG"):
+        SensorModel(load(d / "truth.json")).footprint(half)
+    lonlat = Dem.open(simulated("zy3-nadir", 3, lines=64, samples=64) / "dem.tif")
+    assert dem_extent(lonlat).startswith("lon ")

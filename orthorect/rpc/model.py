@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import OrthorectError
-from ..geomodel import FootprintError, GeoModel, border_points, dem_bounds
+from ..geomodel import FootprintError, GeoModel, border_points, dem_extent
 
 
 class RpcError(OrthorectError, ValueError):
@@ -156,9 +156,8 @@ class Rpc(GeoModel):
             hn = dem.sample(lon, lat)
             h = np.where(np.isfinite(hn), hn, h)
         if not np.all(np.isfinite(dem.sample(lon, lat))):
-            w, s_, e, nn = dem_bounds(dem)
             raise FootprintError(f"{dem.source}: the DEM does not cover the image footprint "
-                                 f"(DEM spans lon {w:.5f}..{e:.5f}, lat {s_:.5f}..{nn:.5f})")
+                                 f"(DEM spans {dem_extent(dem)})")
         return lon, lat
 
     # -- ground -> image -------------------------------------------------------------------
