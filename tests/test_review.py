@@ -84,7 +84,7 @@ def test_dem_fill_with_height_is_refused(rgba, tmp_path):
 
 
 @pytest.mark.parametrize("case", ["float32-rgba", "uint16-5-bands", "int16-occlusion",
-                                  "int8"])
+                                  "int8", "rgba-nodata"])
 def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, case):
     """GDAL takes the alpha band as the mask only of 2- or 4-band Byte/UInt16 datasets: a
     Float32 RGBA, a 4-band multispectral image with --dst-alpha (5 bands) or an Int16 output
@@ -100,6 +100,8 @@ def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, 
         with rasterio.open(image, "w", **prof) as dst:  # 4 data bands: no alpha here
             dst.write(np.stack([a[0], a[1], a[2], a[0] // 4]))
         extra = ["--dst-alpha"]
+    elif case == "rgba-nodata":  # a nodata beside the alpha: GDAL's mask follows the nodata
+        extra = ["--nodata", "5"]
     elif case == "int8":  # alpha_max was 255 for Int8 too: -1 once cast, all transparent
         image, extra = d / "image.tif", ["--dst-alpha", "-ot", "Int8"]
     elif case == "int16-occlusion":
@@ -115,7 +117,7 @@ def test_alpha_that_gdal_ignores_gets_a_dataset_mask(rgba, simulated, tmp_path, 
     assert np.array_equal(mask > 0, alpha > 0)
     assert set(np.unique(alpha)) == {0, 127 if case == "int8" else
                                      255 if case == "float32-rgba" else 65535 if
-                                     case == "uint16-5-bands" else 32767}
+                                     case in ("uint16-5-bands", "rgba-nodata") else 32767}
     assert 0.05 < (mask == 0).mean() < 0.9  # the test is not vacuous: both kinds occur
     if case == "int16-occlusion":  # hidden pixels have data yet are masked
         assert "hidden" in r.output

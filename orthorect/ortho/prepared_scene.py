@@ -140,7 +140,9 @@ class PreparedScene:
             if self.occ is not None:  # the tile's hidden pixels (computed with its geometry)
                 block = apply_occlusion(opts, block, tg.report.occlusion, tg.report, fill,
                                         lay.alpha, nodata)
-            if lay.alpha and not alpha_is_mask(self.dtype, bands):  # GDAL ignores this alpha
+            # GDAL ignores this alpha as the mask (its type or band count, or a nodata set
+            # beside it, which GDAL's mask then follows: every alpha-0 pixel read as valid)
+            if lay.alpha and (nodata is not None or not alpha_is_mask(self.dtype, bands)):
                 tg.report.dataset_mask = np.where(block[-1] > 0, 255, 0).astype(
                     np.uint8).reshape(hh, ww)
             return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
