@@ -161,3 +161,20 @@ def test_projected_dem_extent_is_not_called_lon_lat(simulated, tmp_path):
         SensorModel(load(d / "truth.json")).footprint(half)
     lonlat = Dem.open(simulated("zy3-nadir", 3, lines=64, samples=64) / "dem.tif")
     assert dem_extent(lonlat).startswith("lon ")
+
+
+def test_nodata_at_the_clipping_end_is_said(rgba, tmp_path, caplog):
+    """``-ot Byte --nodata 255`` of a 16-bit scene: every pixel above 255 is clipped to the
+    nodata (95 % of the simulated scene's valid pixels), silently; the clipping warning now
+    says so (and not for a nodata the clipping cannot reach)."""
+    d, _ = rgba
+    for nd, says in (("255", True), ("7", False)):
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="orthorect"):
+            r = _ortho(d, d / "image.tif", tmp_path / "o.tif", "-ot", "Byte", "--nodata", nd)
+        assert r.exit_code == 0, r.output
+        clip = [m for m in caplog.messages if "are clipped" in m]
+        assert len(clip) == 1
+        assert ("become nodata (--nodata 255)" in clip[0]) == says, clip
+    with rasterio.open(tmp_path / "o.tif") as ds:  # the trap is real on this scene
+        assert np.mean(ds.read(1)[ds.dataset_mask() > 0] == 255) > 0.3

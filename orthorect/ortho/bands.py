@@ -93,7 +93,7 @@ def band_layout(src, opts: OrthoOptions) -> BandLayout:
     if not data:
         raise OptionError(f"IMAGE {src.name}: only an alpha band, no data to orthorectify")
     dtype = opts.dtype or src.dtypes[0]
-    _say_clipping(src.dtypes[0], dtype)
+    _say_clipping(src.dtypes[0], dtype, opts.nodata)
     alpha = src_alpha is not None or opts.dst_alpha
     colorinterp = [interp[i] for i in data] + (["alpha"] if alpha else [])
     desc = list(src.descriptions)
@@ -103,8 +103,10 @@ def band_layout(src, opts: OrthoOptions) -> BandLayout:
                       colorinterp=colorinterp, descriptions=descriptions)
 
 
-def _say_clipping(src_dtype: str, dtype: str) -> None:
-    """One warning when values of ``src_dtype`` may not fit the integer type ``dtype``."""
+def _say_clipping(src_dtype: str, dtype: str, nodata: float | None = None) -> None:
+    """One warning when values of ``src_dtype`` may not fit the integer type ``dtype``; it
+    also says when ``nodata`` is the end values are clipped to (``-ot Byte --nodata 255`` of a
+    16-bit scene: every pixel above 255 becomes nodata, most of the scene)."""
     s, d = np.dtype(src_dtype), np.dtype(dtype)
     if d.kind not in "iu" or s == d:
         return
@@ -113,8 +115,15 @@ def _say_clipping(src_dtype: str, dtype: str) -> None:
         si = np.iinfo(s)
         if si.min >= info.min and si.max <= info.max:
             return
-    log.warning("-ot %s: values outside %d..%d are clipped to that range (the image is %s)",
-                _gdal_name(dtype), info.min, info.max, _gdal_name(src_dtype))
+    lo = np.iinfo(s).min if s.kind in "iu" else -np.inf
+    hi = np.iinfo(s).max if s.kind in "iu" else np.inf
+    also = ""
+    if nodata is not None and ((nodata == info.max and hi > info.max)
+                               or (nodata == info.min and lo < info.min)):
+        also = (f"; those clipped to {nodata:g} become nodata (--nodata {nodata:g}): give a "
+                "nodata inside the range")
+    log.warning("-ot %s: values outside %d..%d are clipped to that range (the image is %s)%s",
+                _gdal_name(dtype), info.min, info.max, _gdal_name(src_dtype), also)
 
 
 def _gdal_name(dtype: str) -> str:
