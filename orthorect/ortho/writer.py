@@ -163,7 +163,7 @@ def _probe(plan: OutputPlan, out: Path, opts: OrthoOptions) -> None:
     prof = {**plan.profile, "width": 16, "height": 16, "blockxsize": 16, "blockysize": 16,
             "BIGTIFF": "NO"}
     block = np.full((prof["count"], 16, 16), 100, dtype=prof["dtype"])
-    with MemoryFile() as mem:
+    with MemoryFile(filename=out.name) as mem:  # GDAL names it in its messages
         with mem.open(**prof) as dst:
             dst.write(block)
         with mem.open() as src:
