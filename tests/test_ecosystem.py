@@ -78,12 +78,42 @@ def test_gdal_names_resolution_and_type(scene):
     assert (truth[valid] == 255).mean() > 0.5  # the clipping was exercised
 
 
-def test_tr_disagreeing_and_te_tap(scene):
+def test_tr_rectangular_pixels(scene):
+    """``--tr 3 5``: pixels 3 m wide and 5 m high, seeing what the 1 m grid's pixels at their
+    centres see (exact inverse, Float32: the same geometry per point); --te on multiples of
+    15 m so that each 3 x 5 centre is a 1 m centre (row 5r + 2, column 3c + 1)."""
+    import math
+
     s, img = scene / "sim", scene / "sim" / "image.tif"
-    res = CliRunner().invoke(main, ["ortho", str(img), "--model", str(s / "truth.json"),
-                                    "--dem", str(s / "dem.tif"), "-o", str(scene / "x.tif"),
-                                    "--tr", "2", "3"])
-    assert res.exit_code == 2 and "square" in res.output and not (scene / "x.tif").exists()
+    _ortho(scene, img, scene / "sq0.tif", "--tr", 1, 1)
+    with rasterio.open(scene / "sq0.tif") as ds:
+        w, _, _, n = ds.bounds
+    west, north = math.ceil(w / 15) * 15 + 30, math.floor(n / 15) * 15 - 30
+    te = (west, north - 300, west + 300, north)
+    common = ("--te", *te, "--mode", "exact", "-ot", "Float32")
+    res = _ortho(scene, img, scene / "rect.tif", "--tr", 3, 5, *common, "--report",
+                 scene / "rect.json")
+    _ortho(scene, img, scene / "sq.tif", "--tr", 1, 1, *common)
+    a, prof, ds = _read(scene / "rect.tif")
+    assert ds.res == (3.0, 5.0) and (prof["width"], prof["height"]) == (100, 60), res.output
+    rep = json.loads((scene / "rect.json").read_text())
+    assert (rep["res"], rep["res_y"]) == (3.0, 5.0)
+    b = _read(scene / "sq.tif")[0][:, 2::5, 1::3]
+    assert a.shape == b.shape
+    ok = np.isfinite(a) & np.isfinite(b)
+    assert ok.mean() > 0.7 and np.array_equal(np.isfinite(a), np.isfinite(b))
+    # (the exact inverse's Newton tolerance: measured max 0.004 DN; half a pixel off: ~20 DN)
+    assert np.abs(a - b)[ok].max() < 0.02
+    # --tr and --res that disagree: one line
+    r = CliRunner().invoke(main, ["ortho", str(img), "--model", str(s / "truth.json"), "--dem",
+                                  str(s / "dem.tif"), "-o", str(scene / "x.tif"), "--tr", "2",
+                                  "3", "--res", "4"])
+    assert r.exit_code == 2 and "disagree" in r.output and not (scene / "x.tif").exists()
+
+
+def test_te_and_tap(scene):
+    img = scene / "sim" / "image.tif"
+    _ortho(scene, img, scene / "near.tif", "-r", "near", "--tr", 2.5, 2.5)
     with rasterio.open(scene / "near.tif") as ds:
         w, s_, e, n = ds.bounds
     # --te: exactly the bounds asked, half a pixel off the snapped grid

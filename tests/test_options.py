@@ -115,12 +115,14 @@ def test_the_options_that_only_ortho_has_read_the_same(inputs, tmp_path):
 
 
 def test_each_rule_at_its_edges():
-    ok = {"res": [1e-9, 1e6], "tolerance": [1e-6], "tile": [16, 4096], "max-output-mpx": [1],
+    ok = {"res": [1e-9, 1e6], "res-y": [1e-9, 1e6], "tolerance": [1e-6], "tile": [16, 4096],
+          "max-output-mpx": [1],
           "dem-fill": [HEIGHTS[0], HEIGHTS[1], 0.0], "bounds": [(0, 0, 1e-6, 1e-6)],
           "nodata": [float("nan"), -1e300], "resampling": list(RESAMPLING), "crs": ["utm"],
           "mode": ["grid", "exact"], "occlusion": ["off", "mask", "nodata"],
           "dtype": list(DTYPES.values()), "cog": [True, False], "co": [{"A": "1"}]}
-    bad = {"res": [0.0, -1e-9, math.inf, math.nan, True, "1"], "tolerance": [0.0],
+    bad = {"res": [0.0, -1e-9, math.inf, math.nan, True, "1"], "res-y": [0.0, math.inf],
+           "tolerance": [0.0],
            "tile": [15, 4097, 512.0, True], "max-output-mpx": [0.0, math.inf],
            "dem-fill": [HEIGHTS[0] - 1e-9, HEIGHTS[1] + 1e-9, math.inf],
            "bounds": [(0, 0, 0, 1), (0, 1, 1, 1), (0, 0, 1), (0, 0, math.inf, 1)],

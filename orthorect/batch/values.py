@@ -12,11 +12,11 @@ from __future__ import annotations
 from ..ortho.options import check_value, defaults_by_name, parse_bool, parse_value
 
 #: the manifest's ortho columns, in the order the messages list them (``occlusion-mask`` and
-#: ``max-output-mpx`` are ortho's only); --tr is res (square pixels), --te is bounds with tap
-#: false: no columns of their own; --threads is the process's (PoCL reads it once per
-#: process), not a job's
-_KEYS = ("crs", "res", "bounds", "resampling", "mode", "tolerance", "nodata", "co", "cog",
-         "tile", "dem-resampling", "device", "dem-fill", "dtype", "tap", "dst-alpha")
+#: ``max-output-mpx`` are ortho's only); --tr X Y is res and res-y (res-y only when the pixels
+#: are not square), --te is bounds with tap false: no columns of their own; --threads is the
+#: process's (PoCL reads it once per process), not a job's
+_KEYS = ("crs", "res", "res-y", "bounds", "resampling", "mode", "tolerance", "nodata", "co",
+         "cog", "tile", "dem-resampling", "device", "dem-fill", "dtype", "tap", "dst-alpha")
 
 _D = defaults_by_name()
 #: the ortho defaults by their command-line names (from OrthoOptions: one source of truth)

@@ -164,7 +164,7 @@ def ortho_options(defaults: bool = True):
                      help=h("Output resolution in CRS units (default: the GSD, rounded).")),
         click.option("--tr", type=OrthoValue("res", element=True), nargs=2, default=None,
                      metavar="XRES YRES",
-                     help=h("As gdalwarp -tr: the resolution (square pixels: XRES = YRES).")),
+                     help=h("As gdalwarp -tr: the pixels' width and height in CRS units.")),
         click.option("--bounds", type=OrthoValue("bounds", element=True), nargs=4, default=None,
                      metavar="W S E N",
                      help=h("Output bounds in the output CRS, snapped outward to multiples of "
@@ -234,22 +234,21 @@ _ORTHO_NAMES = {"crs": "crs", "resampling": "resampling", "mode": "mode",
 def ortho_values(v: dict) -> dict:
     """The ortho options by their manifest names (what ``OrthoOptions.from_mapping`` and the
     batch defaults take) from the values :func:`ortho_options` parsed, those given only:
-    ``--tr X X`` is ``res``, ``--te`` is ``bounds`` exactly (``tap`` false unless ``--tap``),
-    ``--co`` items a dict. Each value is held to its rule here, before any work
-    (:func:`~orthorect.ortho.options.check_value`, the manifest's and the library's);
-    disagreeing options are a usage error."""
+    ``--tr X Y`` is ``res`` (and ``res-y`` when Y is not X), ``--te`` is ``bounds`` exactly
+    (``tap`` false unless ``--tap``), ``--co`` items a dict. Each value is held to its rule
+    here, before any work (:func:`~orthorect.ortho.options.check_value`, the manifest's and
+    the library's); disagreeing options are a usage error."""
     from ..errors import UsageError
 
     out = {_ORTHO_NAMES[k]: v[k] for k in _ORTHO_NAMES if v.get(k) is not None}
     res, tr = v.get("res"), v.get("tr")
     if tr:
         x, y = (check_value("res", t, "--tr") for t in tr)
-        if abs(x - y) > 1e-9 * max(x, y):
-            raise UsageError(f"--tr {x:g} {y:g}: the output's pixels are square; give XRES = "
-                             "YRES")
         if res is not None and res != x:
             raise UsageError(f"--res {res:g} and --tr {x:g} {y:g} disagree; give one")
         out["res"] = x
+        if abs(x - y) > 1e-12 * max(x, y):  # rectangular pixels
+            out["res-y"] = y
     elif res is not None:
         out["res"] = res
     bounds, te = v.get("bounds"), v.get("te")

@@ -1,7 +1,8 @@
 """The output grid and its tiles: CRS, resolution, bounds; coarse pyproj grids per tile.
 
 Output pixel centres of row ``r``, column ``c`` are at ``x = west + (c + 0.5)·res`` and
-``y = north − (r + 0.5)·res`` (a north-up grid, GDAL's convention). Coarse grids hold, every
+``y = north − (r + 0.5)·yres`` (a north-up grid, GDAL's convention; ``yres`` is ``res``
+unless the pixels are rectangular, ``gdalwarp -tr XRES YRES``). Coarse grids hold, every
 ``step`` pixels of a tile (node ``(i, j)`` at tile pixel ``(j·step, i·step)``), the geodetic
 longitude/latitude from pyproj and the DEM cell coordinates of those points; the kernels
 interpolate them bilinearly (the projection is smooth: micrometres at 16 px).
@@ -54,28 +55,36 @@ class OutputGrid:
     res: float
     width: int
     height: int
+    res_y: float | None = None  # the pixels' height when not res (rectangular pixels)
+
+    @property
+    def yres(self) -> float:
+        """The pixels' height in CRS units (``res`` for square pixels)."""
+        return self.res if self.res_y is None else self.res_y
 
     @property
     def transform(self) -> Affine:
-        return Affine(self.res, 0.0, self.west, 0.0, -self.res, self.north)
+        return Affine(self.res, 0.0, self.west, 0.0, -self.yres, self.north)
 
     @classmethod
     def from_bounds(cls, crs: CRS, bounds: tuple[float, float, float, float],
-                    res: float) -> OutputGrid:
-        """Snap ``(west, south, east, north)`` outward to multiples of ``res``."""
+                    res: float, res_y: float | None = None) -> OutputGrid:
+        """Snap ``(west, south, east, north)`` outward to multiples of ``res`` (x) and
+        ``res_y`` (y; None: ``res``)."""
         w, s, e, n = bounds
         if not (e > w and n > s):
             raise PlanError(f"empty output bounds {bounds}")
+        ry = res if res_y is None else res_y
         eps = 1e-6  # of a pixel: bounds already on the grid stay there
         w = math.floor(w / res + eps) * res
-        n = math.ceil(n / res - eps) * res
+        n = math.ceil(n / ry - eps) * ry
         width = int(math.ceil((e - w) / res - eps))
-        height = int(math.ceil((n - s) / res - eps))
-        return cls(crs, w, n, res, width, height)
+        height = int(math.ceil((n - s) / ry - eps))
+        return cls(crs, w, n, res, width, height, res_y)
 
     def pixel_xy(self, rows: np.ndarray, cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Map coordinates of pixel centres."""
-        return self.west + (cols + 0.5) * self.res, self.north - (rows + 0.5) * self.res
+        return self.west + (cols + 0.5) * self.res, self.north - (rows + 0.5) * self.yres
 
     def tiles(self, size: int) -> list[tuple[int, int, int, int]]:
         """``(row0, col0, height, width)`` of tiles covering the grid, row-major."""

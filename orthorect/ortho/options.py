@@ -83,6 +83,7 @@ _POSITIVE = "a number > 0"
 _SPECS: dict[str, tuple[str, str]] = {
     "crs": ("str", "a CRS (utm or anything pyproj parses)"),
     "res": ("number", _POSITIVE),
+    "res-y": ("number", _POSITIVE),
     "bounds": ("bounds", "4 numbers W S E N"),
     "resampling": ("choice", "one of " + ", ".join(RESAMPLING + tuple(RESAMPLING_ALIASES))),
     "mode": ("choice", "one of " + ", ".join(MODES)),
@@ -274,6 +275,8 @@ def check_together(values: dict) -> None:
 class OrthoOptions:
     crs: str = "utm"
     res: float | None = None
+    # the pixels' height (CRS units) when not res (gdalwarp -tr XRES YRES); None: square
+    res_y: float | None = None
     bounds: tuple[float, float, float, float] | None = None  # in the output CRS
     resampling: str = "bilinear"
     mode: str = "grid"  # grid | exact
@@ -334,7 +337,7 @@ class OrthoOptions:
             return d[key] if o.get(key) is None else o[key]
 
         bounds = o.get("bounds")
-        return cls(crs=get("crs"), res=o.get("res"),
+        return cls(crs=get("crs"), res=o.get("res"), res_y=o.get("res-y"),
                    bounds=tuple(bounds) if bounds else None,
                    resampling=get("resampling"), mode=get("mode"), tolerance=get("tolerance"),
                    nodata=o.get("nodata"), creation_options=dict(o.get("co") or {}),
@@ -348,8 +351,8 @@ class OrthoOptions:
 
 #: the :class:`OrthoOptions` fields by the options' long names (``dem-resampling`` is
 #: ``dem_bicubic``, in :meth:`OrthoOptions.by_name`)
-FIELDS = {"crs": "crs", "res": "res", "bounds": "bounds", "resampling": "resampling",
-          "mode": "mode", "tolerance": "tolerance", "nodata": "nodata",
+FIELDS = {"crs": "crs", "res": "res", "res-y": "res_y", "bounds": "bounds",
+          "resampling": "resampling", "mode": "mode", "tolerance": "tolerance", "nodata": "nodata",
           "co": "creation_options", "cog": "cog", "tile": "tile", "device": "device",
           "dem-fill": "dem_fill", "dtype": "dtype", "tap": "tap", "dst-alpha": "dst_alpha",
           "occlusion": "occlusion", "occlusion-mask": "occlusion_mask",

@@ -44,6 +44,10 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
     opts.validate()
     lon, lat = model.footprint(dem)
     crs = parse_crs(opts.crs, float(np.mean(lon)), float(np.mean(lat)))
+    res_y = None if opts.res_y is None else float(opts.res_y)
+    if res_y is not None and opts.res is None:
+        raise OptionError(f"res-y {res_y:g}: give the pixels' width too (--tr XRES YRES, or "
+                          "res with res-y)")
     if opts.res is not None:
         res = float(opts.res)
     else:
@@ -67,27 +71,31 @@ def plan_output(model: GeoModel, dem: Dem, opts: OrthoOptions) -> OutputGrid:
             raise OptionError(f"{name} {w:g} {s:g} {e:g} {n:g}: outside the scene, whose "
                              f"footprint spans x {scene[0]:.1f}..{scene[2]:.1f}, y "
                              f"{scene[1]:.1f}..{scene[3]:.1f} in {crs.to_string()}")
-    check_output_size(bounds, res, opts)
+    check_output_size(bounds, res, opts, res_y)
     if opts.bounds is not None and not opts.tap:
-        return exact_grid(crs, bounds, res)
-    return OutputGrid.from_bounds(crs, bounds, res)
+        return exact_grid(crs, bounds, res, res_y)
+    return OutputGrid.from_bounds(crs, bounds, res, res_y)
 
 
-def exact_grid(crs, bounds, res: float) -> OutputGrid:
+def exact_grid(crs, bounds, res: float, res_y: float | None = None) -> OutputGrid:
     """The grid whose first pixel's corner is exactly ``(west, north)``, ``round(size / res)``
-    pixels across and down: ``gdalwarp -te W S E N -tr RES RES`` without ``-tap`` (its
-    ``(int)((E - W) / RES + 0.5)``); bounds a multiple of ``res`` apart are met exactly."""
+    pixels across and ``round(size / res_y)`` down (``res_y`` None: ``res``): ``gdalwarp -te W
+    S E N -tr XRES YRES`` without ``-tap`` (its ``(int)((E - W) / RES + 0.5)``); bounds a
+    multiple of the resolution apart are met exactly."""
     w, s, e, n = bounds
+    ry = res if res_y is None else res_y
     width = max(1, int((e - w) / res + 0.5))
-    height = max(1, int((n - s) / res + 0.5))
-    return OutputGrid(crs, float(w), float(n), float(res), width, height)
+    height = max(1, int((n - s) / ry + 0.5))
+    return OutputGrid(crs, float(w), float(n), float(res), width, height,
+                      None if res_y is None else float(res_y))
 
 
-def check_output_size(bounds, res: float, opts: OrthoOptions) -> None:
+def check_output_size(bounds, res: float, opts: OrthoOptions,
+                      res_y: float | None = None) -> None:
     """Refuse an output larger than ``opts.max_output_mpx`` before any work (``--res 1e-300``
     would otherwise grow without bound)."""
     w, s, e, n = bounds
-    mpx = ((e - w) / res) * ((n - s) / res) / 1e6
+    mpx = ((e - w) / res) * ((n - s) / (res if res_y is None else res_y)) / 1e6
     if not (np.isfinite(mpx) and mpx <= opts.max_output_mpx):
         raise OptionError(f"--res {res:g}: the output would be {mpx:.3g} Mpx, more than "
                           f"--max-output-mpx {opts.max_output_mpx:g}; give a coarser --res, "
@@ -118,6 +126,7 @@ class OutputPlan:
     # from the image (:mod:`.bands`); None: GDAL's defaults
     colorinterp: list[str] | None = None
     descriptions: list[str | None] | None = None
+    res_y: float | None = None  # the pixels' height when not res (rectangular pixels)
 
     @classmethod
     def build(cls, grid: OutputGrid, opts: OrthoOptions, bands: int, dtype: str,
@@ -142,8 +151,8 @@ class OutputPlan:
                         if not (opts.cog and k.upper() in COG_ONLY)})
         return cls(profile=profile, tiles=grid.tiles(opts.tile), crs=grid.crs.to_string(),
                    res=grid.res, width=grid.width, height=grid.height,
-                   bounds=[grid.west, grid.north - grid.height * grid.res,
-                           grid.west + grid.width * grid.res, grid.north],
+                   bounds=[grid.west, grid.north - grid.height * grid.yres,
+                           grid.west + grid.width * grid.res, grid.north], res_y=grid.res_y,
                    meta=meta, colorinterp=colorinterp, descriptions=descriptions)
 
 

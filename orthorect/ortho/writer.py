@@ -53,7 +53,8 @@ def write_output(plan: OutputPlan, out: str | os.PathLike, opts: OrthoOptions, b
     elapsed = time.perf_counter() - t_start
     npx = plan.width * plan.height
     return {
-        "output": str(final), "crs": plan.crs, "res": plan.res, "width": plan.width,
+        "output": str(final), "crs": plan.crs, "res": plan.res, "res_y": plan.res_y,
+        "width": plan.width,
         "height": plan.height, "bounds": list(plan.bounds),
         "tiles": len(plan.tiles), "seconds": elapsed, "mpx_per_s": npx / elapsed / 1e6,
         **summary, **({"occlusion_mask": str(opts.occlusion_mask)} if mtmp else {}),
