@@ -8,13 +8,9 @@ import warnings
 
 def quiet_warnings() -> None:
     warnings.filterwarnings("ignore", message=".*dubious year.*")
+    # erfa.ErfaWarning is a UserWarning raised from erfa's modules: caught by this filter
+    # without importing erfa here (0.14 s of every command's start, an RPC job needs no ERFA)
     warnings.filterwarnings("ignore", category=UserWarning, module="erfa")
-    try:
-        import erfa
-
-        warnings.filterwarnings("ignore", category=erfa.ErfaWarning)
-    except (ImportError, AttributeError):  # pragma: no cover
-        pass
     try:
         from rasterio.errors import NotGeoreferencedWarning
 

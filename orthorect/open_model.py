@@ -11,9 +11,7 @@ import os
 from .errors import OrthorectError
 from .geomodel import GeoModel
 from .io.image import ImageInfo
-from .model.sensor import SensorModel
 from .rpc.read import read_rpc
-from .scene import load
 
 #: the ``rpc`` value that means "the RPC inside the image itself"
 RPC_IN_IMAGE = "@image"
@@ -30,7 +28,10 @@ def open_model(model: str | os.PathLike | GeoModel | None = None,
     given = model if model is not None else rpc
     if isinstance(given, GeoModel):
         return given
-    if model is not None:
+    if model is not None:  # (ERFA and the scene reader load only for a scene model)
+        from .model.sensor import SensorModel
+        from .scene import load
+
         return SensorModel(load(model))
     if str(rpc) == RPC_IN_IMAGE:
         if image is None:
