@@ -178,3 +178,34 @@ def test_nodata_at_the_clipping_end_is_said(rgba, tmp_path, caplog):
         assert ("become nodata (--nodata 255)" in clip[0]) == says, clip
     with rasterio.open(tmp_path / "o.tif") as ds:  # the trap is real on this scene
         assert np.mean(ds.read(1)[ds.dataset_mask() > 0] == 255) > 0.3
+
+
+def test_cog_with_a_lossy_codec_compresses_once(rgba, tmp_path, monkeypatch, caplog):
+    """``--cog --co COMPRESS=JPEG``: the temporary GTiff was JPEG too, so the pixels were
+    compressed twice and the alpha band's edges blurred before the COG driver made its mask
+    of them (2.4 % of a simulated scene's pixels changed validity). Now the temporary file is
+    lossless: the COG's mask is the lossless output's, exactly. Without --cog the alpha band
+    itself is lossy: said."""
+    from orthorect.ortho.plan import lossy
+
+    assert lossy({"COMPRESS": "JPEG"}) and lossy({"COMPRESS": "WEBP"})
+    assert not lossy({"COMPRESS": "WEBP", "WEBP_LOSSLESS": "YES"})
+    assert lossy({"COMPRESS": "LERC", "MAX_Z_ERROR": "0.5"}) and not lossy({"COMPRESS": "LERC"})
+    assert not lossy({"COMPRESS": "DEFLATE"}) and not lossy({})
+    d, _ = rgba
+    outs = {}
+    for name, extra in (("lossless", ["--cog"]), ("jpeg", ["--cog", "--co", "COMPRESS=JPEG"]),
+                        ("plain", ["--co", "COMPRESS=JPEG"])):
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="orthorect"):
+            r = _ortho(d, d / "image.tif", tmp_path / f"{name}.tif", "-ot", "Byte",
+                       "--dst-alpha", *extra)
+        assert r.exit_code == 0, r.output
+        said = any("alpha is compressed with loss" in m for m in caplog.messages)
+        assert said == (name == "plain"), caplog.messages
+        with rasterio.open(tmp_path / f"{name}.tif") as ds:
+            outs[name] = ds.dataset_mask()
+            if name == "jpeg":
+                assert "JPEG" in ds.tags(ns="IMAGE_STRUCTURE")["COMPRESSION"]
+    assert 0 < (outs["lossless"] == 0).mean() < 0.9
+    assert np.array_equal(outs["jpeg"], outs["lossless"])

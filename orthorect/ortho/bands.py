@@ -18,6 +18,7 @@ import numpy as np
 
 from ..engine.resample import to_dtype
 from .options import OptionError, OrthoOptions
+from .plan import lossy
 
 log = logging.getLogger("orthorect.ortho")
 
@@ -95,6 +96,10 @@ def band_layout(src, opts: OrthoOptions) -> BandLayout:
     dtype = opts.dtype or src.dtypes[0]
     _say_clipping(src.dtypes[0], dtype, opts.nodata)
     alpha = src_alpha is not None or opts.dst_alpha
+    if alpha and not opts.cog and lossy(opts.creation_options):
+        log.warning("--co COMPRESS=%s with an alpha band: the alpha is compressed with loss "
+                    "too (pixels at its edges change validity); --cog makes it an exact mask, "
+                    "or give a lossless COMPRESS", opts.creation_options.get("COMPRESS"))
     colorinterp = [interp[i] for i in data] + (["alpha"] if alpha else [])
     desc = list(src.descriptions)
     descriptions = [desc[i] for i in data] + (

@@ -109,6 +109,29 @@ COG_ONLY = frozenset({
     "OVERVIEW_RESAMPLING", "QUALITY", "RES", "RESAMPLING", "STATISTICS", "TARGET_SRS",
     "TILING_SCHEME", "WARP_RESAMPLING", "ZOOM_LEVEL", "ZOOM_LEVEL_STRATEGY"})
 
+#: the options of a GTiff codec (its choice, levels, quality, error bound)
+CODEC_KEYS = frozenset({"COMPRESS", "JPEG_QUALITY", "JPEGTABLESMODE", "WEBP_LEVEL",
+                        "WEBP_LOSSLESS", "MAX_Z_ERROR", "MAX_Z_ERROR_OVERVIEW", "JXL_LOSSLESS",
+                        "JXL_EFFORT", "JXL_DISTANCE", "JXL_ALPHA_DISTANCE", "ZLEVEL",
+                        "ZSTD_LEVEL", "LZMA_PRESET", "PREDICTOR"})
+
+
+def lossy(co: dict) -> bool:
+    """Whether creation options ``co`` (upper-case keys) compress with loss: JPEG, WEBP
+    (unless ``WEBP_LOSSLESS``), JXL with ``JXL_LOSSLESS=NO``, LERC with ``MAX_Z_ERROR`` > 0."""
+    c = str(co.get("COMPRESS", "")).upper()
+    if c in ("JPEG", "WEBP"):
+        return not (c == "WEBP" and str(co.get("WEBP_LOSSLESS", "")).upper() in
+                    ("YES", "TRUE", "ON", "1"))
+    if c == "JXL":
+        return str(co.get("JXL_LOSSLESS", "YES")).upper() in ("NO", "FALSE", "OFF", "0")
+    if c.startswith("LERC"):
+        try:
+            return float(co.get("MAX_Z_ERROR", 0)) > 0
+        except ValueError:
+            return False
+    return False
+
 
 @dataclass
 class OutputPlan:
@@ -146,9 +169,15 @@ class OutputPlan:
         if colorinterp and colorinterp[-1] == "alpha":  # the TIFF's ExtraSamples say alpha
             profile["alpha"] = "NON-PREMULTIPLIED"  # GDAL's name of unassociated alpha
         # with --cog this GTiff is the COG driver's input: the COG's own options are its alone
+        co = {k: v for k, v in opts.creation_options.items()
+              if not (opts.cog and k.upper() in COG_ONLY)}
+        if opts.cog and lossy(co):  # decoded by the COG driver, which compresses again: a
+            # lossy codec here compressed the pixels twice and blurred the alpha band's edges
+            # before the COG driver made its mask of them
+            co = {k: v for k, v in co.items() if k.upper() not in CODEC_KEYS}
+            co["COMPRESS"] = "DEFLATE"
         profile.update({k.lower() if k.lower() in ("compress", "tiled") else k: v
-                        for k, v in opts.creation_options.items()
-                        if not (opts.cog and k.upper() in COG_ONLY)})
+                        for k, v in co.items()})
         return cls(profile=profile, tiles=grid.tiles(opts.tile), crs=grid.crs.to_string(),
                    res=grid.res, width=grid.width, height=grid.height,
                    bounds=[grid.west, grid.north - grid.height * grid.yres,
