@@ -209,3 +209,29 @@ def test_cog_with_a_lossy_codec_compresses_once(rgba, tmp_path, monkeypatch, cap
                 assert "JPEG" in ds.tags(ns="IMAGE_STRUCTURE")["COMPRESSION"]
     assert 0 < (outs["lossless"] == 0).mean() < 0.9
     assert np.array_equal(outs["jpeg"], outs["lossless"])
+
+
+def test_paletted_image_keeps_its_colour_table(rgba, tmp_path, caplog):
+    """A paletted image's output was 'Palette' without any colour table (every viewer showed
+    grey indices), and bilinear resampling mixed its indices silently."""
+    d, _ = rgba
+    with rasterio.open(d / "image.tif") as src:
+        a, prof = src.read(1), src.profile
+    prof.update(dtype="uint8", nodata=None)
+    table = {i: (i * 30, 255 - i * 30, 7, 255) for i in range(8)}
+    pal = tmp_path / "pal.tif"
+    with rasterio.open(pal, "w", **prof) as dst:
+        dst.write((a % 8 + 1).astype("uint8"), 1)
+        dst.write_colormap(1, table)
+    for r_, warn in (("near", False), ("bilinear", True)):
+        caplog.clear()
+        with caplog.at_level(logging.WARNING, logger="orthorect"):
+            r = _ortho(d, pal, tmp_path / f"o-{r_}.tif", "-r", r_)
+        assert r.exit_code == 0, r.output
+        assert any("is paletted" in m for m in caplog.messages) == warn, caplog.messages
+        with rasterio.open(tmp_path / f"o-{r_}.tif") as ds:
+            assert ds.colorinterp[0] == ColorInterp.palette
+            cm = ds.colormap(1)
+            assert all(cm[i][:3] == table[i][:3] for i in table)  # (TIFF tables: no alpha)
+            if r_ == "near":  # every value an index of the table (0: nodata)
+                assert set(np.unique(ds.read(1))) <= set(range(9))

@@ -41,6 +41,8 @@ class ImageInfo:
     offset: tuple[int, int] | None = None
     #: the default and ``IMAGERY`` metadata domains (acquisition times for the STAC Item)
     tags: dict = field(default_factory=dict)
+    #: band 1's colour table (index -> RGBA) of a paletted image, else None
+    colormap: dict | None = None
 
     @property
     def size(self) -> tuple[int, int]:
@@ -54,6 +56,18 @@ def _offset(t, crs, gcps) -> tuple[int, int] | None:
     if (t.c, t.f) == (0.0, 0.0) or t.c != int(t.c) or t.f != int(t.f) or t.c < 0 or t.f < 0:
         return None
     return int(t.f), int(t.c)
+
+
+def _colormap(ds) -> dict | None:
+    """Band 1's colour table when the image is paletted (its output keeps it)."""
+    from rasterio.enums import ColorInterp
+
+    if ds.count < 1 or ds.colorinterp[0] != ColorInterp.palette:
+        return None
+    try:
+        return dict(ds.colormap(1))
+    except ValueError:  # palette interpretation without a table
+        return None
 
 
 def read_image_info(image: str | os.PathLike) -> ImageInfo:
@@ -73,6 +87,6 @@ def read_image_info(image: str | os.PathLike) -> ImageInfo:
                     dtypes=tuple(ds.dtypes), nodata=ds.nodata,
                     colorinterp=tuple(ds.colorinterp), descriptions=tuple(ds.descriptions),
                     offset=_offset(ds.transform, ds.crs, ds.gcps[0]),
-                    tags={**ds.tags(), **ds.tags(ns="IMAGERY")})
+                    tags={**ds.tags(), **ds.tags(ns="IMAGERY")}, colormap=_colormap(ds))
     except rasterio.errors.RasterioIOError as exc:
         raise ImageError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None

@@ -51,6 +51,7 @@ class BandLayout:
     alpha: bool  # the output ends with an alpha band
     colorinterp: list[str]  # of the output bands (rasterio ColorInterp names)
     descriptions: list[str | None]
+    colormap: dict | None = None  # a paletted image's colour table, kept on band 1
 
     @property
     def count(self) -> int:
@@ -104,8 +105,14 @@ def band_layout(src, opts: OrthoOptions) -> BandLayout:
     desc = list(src.descriptions)
     descriptions = [desc[i] for i in data] + (
         [desc[src_alpha] if src_alpha is not None else "alpha"] if alpha else [])
+    colormap = getattr(src, "colormap", None)
+    if not isinstance(colormap, dict) or (data[:1] != [0]):  # only band 1's, kept as band 1
+        colormap = None
+    if colormap is not None and opts.resampling != "nearest":
+        log.warning("IMAGE %s is paletted: %s resampling mixes its colour indices (values "
+                    "that are no colour of it); -r near keeps them", src.name, opts.resampling)
     return BandLayout(data=data, src_alpha=src_alpha, dtype=dtype, alpha=alpha,
-                      colorinterp=colorinterp, descriptions=descriptions)
+                      colorinterp=colorinterp, descriptions=descriptions, colormap=colormap)
 
 
 def _say_clipping(src_dtype: str, dtype: str, nodata: float | None = None) -> None:

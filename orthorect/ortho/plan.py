@@ -150,6 +150,7 @@ class OutputPlan:
     colorinterp: list[str] | None = None
     descriptions: list[str | None] | None = None
     res_y: float | None = None  # the pixels' height when not res (rectangular pixels)
+    colormap: dict | None = None  # band 1's colour table (a paletted image's)
 
     @classmethod
     def build(cls, grid: OutputGrid, opts: OrthoOptions, bands: int, dtype: str,

@@ -83,6 +83,7 @@ class PreparedScene:
             "model": abs_path(model.name), "dem": abs_path(d.source), "device": eng.name,
             **dem_meta},
             colorinterp=lay.colorinterp, descriptions=lay.descriptions)
+        self.plan.colormap = lay.colormap  # a paletted image's colour table (writer.py)
 
     def compute(self, tiles, progress=None):
         """``(tile, block, TileReport)`` for each of ``tiles`` in order; the source window of a

@@ -185,6 +185,8 @@ def _describe(dst, plan: OutputPlan) -> None:
     for i, d in enumerate(plan.descriptions or [], start=1):
         if d:
             dst.set_band_description(i, d)
+    if plan.colormap:  # a paletted image's colour table (io/image.py)
+        dst.write_colormap(1, plan.colormap)
 
 
 def cog_options(opts: OrthoOptions) -> dict:
