@@ -503,3 +503,28 @@ def test_refine_rpc_writes_its_report_twin_and_plot_and_refuses_robust(simulated
     code, text = _run(*base, "--out", tmp_path / "r2.json", "--robust")
     _one_line_error(code, text, 2, "--robust", "not affine")
     assert not (tmp_path / "r2.json").exists()
+
+
+def test_an_output_that_does_not_read_back_is_never_renamed(tmp_path):
+    """A write that fails at the close (a full disk: the directory or the last blocks not
+    written, and rasterio raises nothing; seen on a 450 kB tmpfs) is caught by reading the file
+    back before the rename: one line, exit 1, nothing left (ortho/writer._check_readable)."""
+    import numpy as np
+    import rasterio
+
+    from orthorect.errors import OrthoError
+    from orthorect.ortho.writer import _check_readable
+
+    good = tmp_path / "g.tif"
+    with rasterio.open(good, "w", driver="GTiff", width=600, height=500, count=2,
+                       dtype="uint16", tiled=True, blockxsize=256, blockysize=256) as ds:
+        ds.write(np.arange(600 * 500 * 2, dtype=np.uint16).reshape(2, 500, 600))
+    _check_readable(good, "--out g.tif", 600, 500, 2)
+    with pytest.raises(OrthoError, match="not the output planned"):
+        _check_readable(good, "--out g.tif", 600, 501, 2)
+    cut = tmp_path / "cut.tif"
+    data = good.read_bytes()
+    for keep in (len(data) // 2, len(data) - 200, 8):  # the tail or the directory lost
+        cut.write_bytes(data[:keep])
+        with pytest.raises(OrthoError, match="does not read back"):
+            _check_readable(cut, "--out cut.tif", 600, 500, 2)

@@ -119,18 +119,44 @@ def _write(plan: OutputPlan, out: Path, tmp_out: Path, opts: OrthoOptions, block
                     mdst.update_tags(**tags, ORTHORECT_MASK_VALUES="0 visible, 1 hidden, "
                                      "255 outside the image or without DEM height",
                                      ORTHORECT_OUTPUT=str(final))
+        # closed: what GDAL failed to write at the close (the directory, the last blocks: a
+        # full disk) raises nothing in rasterio; the files are read back before any rename
+        _check_readable(tmp, f"--out {out}", plan.width, plan.height, plan.profile["count"])
+        if mtmp is not None:
+            _check_readable(mtmp, f"--occlusion-mask {opts.occlusion_mask}", plan.width,
+                            plan.height, 1)
         if opts.cog:
             _to_cog(tmp, opts)
     return summary
 
 
-def _gdal_refused(what: str, opts: OrthoOptions, exc: Exception) -> OptionError:
-    """GDAL's refusal to write with the user's creation options, as one line naming them (a
-    JPEG of 16-bit values ...), not a traceback."""
+def _check_readable(path: Path, what: str, width: int, height: int, count: int) -> None:
+    """``path`` (just closed) opens as a raster of that size and its last block reads back;
+    otherwise the write failed (a full disk at the close, seen: "_tiffSeekProc: No space left
+    on device", then a file without its directory renamed as complete, exit 0)."""
+    try:
+        with rasterio.open(path) as ds:
+            ok = (ds.width, ds.height, ds.count) == (width, height, count)
+            if ok:
+                _, win = list(ds.block_windows(1))[-1]
+                ds.read(1, window=win)
+    except (rasterio.errors.RasterioError, CPLE_BaseError) as exc:
+        raise OrthoError(f"{what}: the file GDAL wrote does not read back ({exc}; a full "
+                         "disk?): nothing was written") from None
+    if not ok:
+        raise OrthoError(f"{what}: the file GDAL wrote is not the output planned "
+                         f"({width} x {height} x {count}): nothing was written")
+
+
+def _gdal_refused(what: str, opts: OrthoOptions, exc: Exception) -> OrthoError:
+    """GDAL's refusal to write, as one line, not a traceback: with the user's creation
+    options named (a JPEG of 16-bit values ...: a usage error), or, with none, failed work
+    (a full disk ...)."""
     co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
     cause = exc.__cause__ or exc  # rasterio's 'Write failed' hides GDAL's reason there
-    return OptionError(f"{what}: GDAL cannot write the output"
-                       f"{' with ' + co if co else ''}: {cause}")
+    kind = OptionError if co else OrthoError
+    return kind(f"{what}: GDAL cannot write the output"
+                f"{' with ' + co if co else ''}: {cause}")
 
 
 def _written(write: cf.Future, out: Path, opts: OrthoOptions) -> None:
