@@ -127,6 +127,8 @@ def _write(plan: OutputPlan, out: Path, tmp_out: Path, opts: OrthoOptions, block
                             plan.height, 1)
         if opts.cog:
             _to_cog(tmp, opts)
+            _check_readable(tmp, f"--out {out} (COG)", plan.width, plan.height,
+                            plan.profile["count"])
     return summary
 
 
