@@ -127,18 +127,20 @@ def _write(plan: OutputPlan, out: Path, tmp_out: Path, opts: OrthoOptions, block
                             plan.height, 1)
         if opts.cog:
             _to_cog(tmp, opts)
-            _check_readable(tmp, f"--out {out} (COG)", plan.width, plan.height,
-                            plan.profile["count"])
+            # (the COG driver may turn an alpha band into a mask with a lossy codec: the band
+            # count is its own)
+            _check_readable(tmp, f"--out {out} (COG)", plan.width, plan.height, None)
     return summary
 
 
-def _check_readable(path: Path, what: str, width: int, height: int, count: int) -> None:
+def _check_readable(path: Path, what: str, width: int, height: int,
+                    count: int | None) -> None:
     """``path`` (just closed) opens as a raster of that size and its last block reads back;
     otherwise the write failed (a full disk at the close, seen: "_tiffSeekProc: No space left
     on device", then a file without its directory renamed as complete, exit 0)."""
     try:
         with rasterio.open(path) as ds:
-            ok = (ds.width, ds.height, ds.count) == (width, height, count)
+            ok = (ds.width, ds.height) == (width, height) and count in (None, ds.count)
             if ok:
                 _, win = list(ds.block_windows(1))[-1]
                 ds.read(1, window=win)
@@ -147,7 +149,8 @@ def _check_readable(path: Path, what: str, width: int, height: int, count: int) 
                          "disk?): nothing was written") from None
     if not ok:
         raise OrthoError(f"{what}: the file GDAL wrote is not the output planned "
-                         f"({width} x {height} x {count}): nothing was written")
+                         f"({width} x {height} px, {count or 'its'} bands): nothing was "
+                         "written")
 
 
 def _gdal_refused(what: str, opts: OrthoOptions, exc: Exception) -> OrthoError:
