@@ -549,3 +549,37 @@ def test_te_grid_is_gdalwarp_s(tmp_path):
             assert (g.width, g.height) == (ds.width, ds.height)
             assert (g.west, g.north) == pytest.approx((ds.transform.c, ds.transform.f),
                                                       abs=1e-6)
+
+
+def test_an_image_mask_band_is_a_mask_as_gdal_reads_it(scene, tmp_path):
+    """An image with a mask band of its own (an internal mask, GDAL's RFC 15; no nodata, no
+    alpha): its 0 pixels are not valid, as gdalwarp reads them. Truth: the ortho of the same
+    image with those pixels set to 0 and nodata 0 — byte for byte; with --dst-alpha the alpha
+    is 0 exactly there."""
+    s = scene / "sim"
+    with rasterio.open(s / "image.tif") as src:
+        prof, a = src.profile, src.read()
+    h, w = a.shape[1:]
+    m = np.full((h, w), 255, np.uint8)
+    m[h // 4: h // 2, w // 3: 2 * w // 3] = 0
+    m[::7, ::5] = 0
+    prof.pop("nodata", None)
+    with rasterio.Env(GDAL_TIFF_INTERNAL_MASK=True):
+        with rasterio.open(tmp_path / "masked.tif", "w", **prof) as d:
+            d.write(a)
+            d.write_mask(m)
+    with rasterio.open(tmp_path / "masked.tif") as d:
+        assert d.nodata is None and [f.name for f in d.mask_flag_enums[0]] == ["per_dataset"]
+    b = a.copy()
+    b[:, m == 0] = 0
+    with rasterio.open(tmp_path / "nd.tif", "w", **{**prof, "nodata": 0}) as d:
+        d.write(b)
+    for name in ("masked", "nd", "plain"):
+        img = s / "image.tif" if name == "plain" else tmp_path / f"{name}.tif"
+        _ortho(scene, img, tmp_path / f"o_{name}.tif", "-q")
+    got, truth, plain = (_read(tmp_path / f"o_{n}.tif")[0] for n in ("masked", "nd", "plain"))
+    assert np.array_equal(got, truth)
+    assert (got == 0).sum() > (plain == 0).sum() + 1000  # the mask made a difference
+    _ortho(scene, tmp_path / "masked.tif", tmp_path / "o_alpha.tif", "-q", "--dst-alpha")
+    al = _read(tmp_path / "o_alpha.tif")[0]
+    assert al.shape[0] == 2 and np.array_equal(al[1] == 0, truth[0] == 0)

@@ -43,6 +43,9 @@ class ImageInfo:
     tags: dict = field(default_factory=dict)
     #: band 1's colour table (index -> RGBA) of a paletted image, else None
     colormap: dict | None = None
+    #: the image has a per-dataset mask band of its own (an internal mask or a ``.msk``
+    #: sidecar, GDAL's RFC 15): its 0 pixels are not valid, as gdalwarp reads them
+    mask: bool = False
 
     @property
     def size(self) -> tuple[int, int]:
@@ -56,6 +59,15 @@ def _offset(t, crs, gcps) -> tuple[int, int] | None:
     if (t.c, t.f) == (0.0, 0.0) or t.c != int(t.c) or t.f != int(t.f) or t.c < 0 or t.f < 0:
         return None
     return int(t.f), int(t.c)
+
+
+def _has_mask_band(ds) -> bool:
+    """Whether ``ds`` has a per-dataset mask band (not alpha, not nodata: those are read as
+    they are)."""
+    from rasterio.enums import MaskFlags
+
+    flags = ds.mask_flag_enums[0] if ds.count else ()
+    return MaskFlags.per_dataset in flags and MaskFlags.alpha not in flags
 
 
 def _colormap(ds) -> dict | None:
@@ -87,6 +99,7 @@ def read_image_info(image: str | os.PathLike) -> ImageInfo:
                     dtypes=tuple(ds.dtypes), nodata=ds.nodata,
                     colorinterp=tuple(ds.colorinterp), descriptions=tuple(ds.descriptions),
                     offset=_offset(ds.transform, ds.crs, ds.gcps[0]),
-                    tags={**ds.tags(), **ds.tags(ns="IMAGERY")}, colormap=_colormap(ds))
+                    tags={**ds.tags(), **ds.tags(ns="IMAGERY")}, colormap=_colormap(ds),
+                    mask=_has_mask_band(ds))
     except rasterio.errors.RasterioIOError as exc:
         raise ImageError(f"IMAGE {image}: not a raster GDAL can read ({exc})") from None

@@ -46,12 +46,21 @@ class BandLayout:
     """How the image's bands become the output's (0-based band indexes)."""
 
     data: list[int]  # the image bands resampled as data, in output order
-    src_alpha: int | None  # the image's alpha band, a mask of its pixels
+    # the band of a source window that masks its pixels: the image's alpha band, or its own
+    # mask band read after its bands (``src_mask``: :class:`~.source.Source` ``with_mask``)
+    src_alpha: int | None
     dtype: str  # the output type (numpy name)
     alpha: bool  # the output ends with an alpha band
     colorinterp: list[str]  # of the output bands (rasterio ColorInterp names)
     descriptions: list[str | None]
     colormap: dict | None = None  # a paletted image's colour table, kept on band 1
+    src_mask: bool = False  # the image has a mask band of its own (GDAL's RFC 15)
+
+    @property
+    def masked(self) -> bool:
+        """Whether the source's pixels are masked (an alpha or a mask band): resampled as
+        float with NaN at invalid pixels (:meth:`masked_source`), never as data."""
+        return self.src_alpha is not None
 
     @property
     def count(self) -> int:
@@ -92,11 +101,13 @@ def band_layout(src, opts: OrthoOptions) -> BandLayout:
         raise OptionError(f"IMAGE {src.name}: {len(alpha_bands)} alpha bands; expected one")
     src_alpha = alpha_bands[0] if alpha_bands else None
     data = [i for i in range(src.count) if i != src_alpha]
+    # an image's own mask band (not alpha, not nodata): read after its bands, a mask as alpha is
+    src_mask = src_alpha is None and bool(getattr(src, "mask", False))
     if not data:
         raise OptionError(f"IMAGE {src.name}: only an alpha band, no data to orthorectify")
     dtype = opts.dtype or src.dtypes[0]
     _say_clipping(src.dtypes[0], dtype, opts.nodata)
-    alpha = src_alpha is not None or opts.dst_alpha
+    alpha = src_alpha is not None or opts.dst_alpha  # (a mask band gives no alpha band)
     if alpha and not opts.cog and lossy(opts.creation_options):
         log.warning("--co COMPRESS=%s with an alpha band: the alpha is compressed with loss "
                     "too (pixels at its edges change validity); --cog makes it an exact mask, "
@@ -111,8 +122,9 @@ def band_layout(src, opts: OrthoOptions) -> BandLayout:
     if colormap is not None and opts.resampling != "nearest":
         log.warning("IMAGE %s is paletted: %s resampling mixes its colour indices (values "
                     "that are no colour of it); -r near keeps them", src.name, opts.resampling)
-    return BandLayout(data=data, src_alpha=src_alpha, dtype=dtype, alpha=alpha,
-                      colorinterp=colorinterp, descriptions=descriptions, colormap=colormap)
+    return BandLayout(data=data, src_alpha=src.count if src_mask else src_alpha, dtype=dtype,
+                      alpha=alpha, colorinterp=colorinterp, descriptions=descriptions,
+                      colormap=colormap, src_mask=src_mask)
 
 
 def _say_clipping(src_dtype: str, dtype: str, nodata: float | None = None) -> None:

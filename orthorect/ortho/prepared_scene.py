@@ -78,7 +78,7 @@ class PreparedScene:
         self.occ = OcclusionPass(model, self.geo, self.kern, d, opts) if wanted(opts) else None
         self.code = METHODS[opts.resampling]
         self.margin = support_margin(opts.resampling) + 1
-        self.source = Source(str(image))
+        self.source = Source(str(image), with_mask=lay.src_mask)
         self.plan = OutputPlan.build(grid, opts, self.bands, self.dtype, nodata, meta={
             "model": abs_path(model.name), "dem": abs_path(d.source), "device": eng.name,
             **dem_meta},
@@ -97,13 +97,14 @@ class PreparedScene:
         bands, nodata, size = self.bands, self.nodata, self.size
         # integer outputs are converted on the device (same rule as to_dtype, tested equal)
         lay, fill = self.layout, self.fill
-        on_device = self.dtype in DEVICE_INT_TYPES and not lay.alpha
+        on_device = self.dtype in DEVICE_INT_TYPES and not (lay.alpha or lay.masked)
         if on_device:
             check_nodata(np.dtype(self.dtype), nodata)
         # the image's type is the output's: coordinates, resampling and conversion in one pass,
         # launched on a side queue as soon as the tile's source is read, so that it runs while
         # the host prepares the next tile (coarse grids, grid nodes, error check on the queue)
-        fused = fused_supported(self.dtype) and not lay.alpha and nodata is not None
+        fused = (fused_supported(self.dtype) and not (lay.alpha or lay.masked)
+                 and nodata is not None)
         side = self.side_queue() if fused else None
 
         def start(job):
@@ -126,12 +127,16 @@ class PreparedScene:
                 block = np.full((bands, hh * ww), fill, dtype=self.dtype)
                 if lay.alpha:
                     block[-1] = 0
-            elif lay.alpha:  # the alpha band a mask, not data (bands.py)
+            elif lay.masked or lay.alpha:  # an alpha or mask band: a mask, not data
                 vals = resample_coords(kern.eng, tg.coords, hh * ww,
                                        lay.masked_source(data, self.src_nodata), tg.window[0],
                                        tg.window[2], size[0], size[1], self.code,
                                        float("nan"), float("nan"))
-                block = lay.with_alpha(vals, fill)
+                if lay.alpha:
+                    block = lay.with_alpha(vals, fill)
+                else:  # an image's mask band, no alpha out: nodata where no value
+                    block = to_dtype(np.where(np.isnan(vals), np.float32(fill), vals),
+                                     self.dtype, nodata)
             else:
                 vals = resample_coords(kern.eng, tg.coords, hh * ww, data, tg.window[0],
                                        tg.window[2], size[0], size[1], self.code,

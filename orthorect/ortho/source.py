@@ -14,15 +14,24 @@ class Source:
     long as the scene: the dataset is opened, read and closed in that thread, never torn down
     while another thread writes the output (GDAL's shared block cache)."""
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, with_mask: bool = False):
+        """``with_mask``: each window comes with the image's own mask band as one more band
+        after the image's (0 where a pixel is not valid; :attr:`BandLayout.src_alpha` then
+        indexes it)."""
         self.path = path
+        self.with_mask = with_mask
         self._ds = None
         self._pool: cf.ThreadPoolExecutor | None = None
 
     def _read(self, row0: int, col0: int, rows: int, cols: int) -> np.ndarray:
         if self._ds is None:
             self._ds = rasterio.open(self.path)
-        return self._ds.read(window=Window(col0, row0, cols, rows))
+        win = Window(col0, row0, cols, rows)
+        data = self._ds.read(window=win)
+        if not self.with_mask:
+            return data
+        mask = self._ds.read_masks(1, window=win)
+        return np.concatenate([data, mask[None].astype(data.dtype)])
 
     def _close(self) -> None:
         if self._ds is not None:
