@@ -145,6 +145,38 @@ ALWAYS_INLINE double bilin4(double v00, double v01, double v10, double v11, doub
     return (v00 * (1.0 - ax) + v01 * ax) * (1.0 - ay) + (v10 * (1.0 - ax) + v11 * ax) * ay;
 }
 
+/* Maximum-mipmap traversal of a DEM (Tevs, Ihrke & Seidel, I3D 2008), shared by occlusion.cl
+ * (a line of sight over the DEM) and ray.cl (a ray down onto it). pyr: the pyramid levels 1..
+ * one after the other, lv[3 (L-1) .. 3 (L-1) + 2] = offset, rows, cols of level L (built on the
+ * host by orthorect.engine.occlusion.max_pyramid). */
+
+/* the bound of block (br, bc) of level >= 1 */
+ALWAYS_INLINE double pyramid_bound(__global const float *pyr, __constant int *lv, int level,
+                                   int br, int bc) {
+    return (double)pyr[lv[3 * level - 3] + br * lv[3 * level - 1] + bc];
+}
+
+/* the t in [t, t_max] where the line (r0 + ur t, c0 + uc t) in cell coordinates leaves block
+ * (br, bc) of level `level` (2^level quads a side; the grid's last row r_last and column c_last
+ * end it too); iur, iuc: 1 / ur, 1 / uc (an axis with u = 0 never ends the block) */
+ALWAYS_INLINE double pyramid_block_exit(double r0, double c0, double ur, double uc, double iur,
+                                        double iuc, int br, int bc, int level, double r_last,
+                                        double c_last, double t, double t_max) {
+    double size = (double)(1 << level);
+    double t_out = t_max;
+    if (ur != 0.0) {
+        double hi = (br + 1) * size < r_last ? (br + 1) * size : r_last;
+        double te = ((ur > 0.0 ? hi : br * size) - r0) * iur;
+        t_out = t_out < te ? t_out : te;
+    }
+    if (uc != 0.0) {
+        double hi = (bc + 1) * size < c_last ? (bc + 1) * size : c_last;
+        double te = ((uc > 0.0 ? hi : bc * size) - c0) * iuc;
+        t_out = t_out < te ? t_out : te;
+    }
+    return t_out > t ? t_out : t;
+}
+
 ALWAYS_INLINE double coarse_apply(__global const double *g, coarse_cell c) {
     __global const double *r0 = g + c.k;
     __global const double *r1 = r0 + c.cols;

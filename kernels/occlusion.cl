@@ -77,26 +77,15 @@ inline uchar occ_march(__global const float *z, int rows, int cols, __global con
         int br = qr >> level, bc = qc >> level;
         double bound;
         if (level > 0) {
-            bound = (double)pyr[lv[3 * level - 3] + br * lv[3 * level - 1] + bc];
+            bound = pyramid_bound(pyr, lv, level, br, bc);
         } else { /* a quad: the largest of its corners (-inf where none has a value) */
             __global const float *p = z + qr * cols + qc;
             float m0 = p[0] > p[1] ? p[0] : p[1], m1 = p[cols] > p[cols + 1] ? p[cols] : p[cols + 1];
             bound = (double)(m0 > m1 ? m0 : m1);
             if (!IS_NUM(bound)) bound = -INFINITY;
         }
-        double size = (double)(1 << level);
-        double t_out = t_end;
-        if (ur != 0.0) {
-            double edge = ur > 0.0 ? OCC_MIN((br + 1) * size, r_last) : br * size;
-            double te = (edge - r0) * iur;
-            t_out = OCC_MIN(t_out, te);
-        }
-        if (uc != 0.0) {
-            double edge = uc > 0.0 ? OCC_MIN((bc + 1) * size, c_last) : bc * size;
-            double te = (edge - c0) * iuc;
-            t_out = OCC_MIN(t_out, te);
-        }
-        t_out = OCC_MAX(t_out, t);
+        double t_out = pyramid_block_exit(r0, c0, ur, uc, iur, iuc, br, bc, level, r_last,
+                                          c_last, t, t_end);
         if (!(zp_eps + t <= bound)) { /* above the whole block (or no value in it): skip it */
             t = t_out + nudge;
             if (level < levels - 1) level++;

@@ -303,19 +303,10 @@ inline double3 ray_intersect_pyramid(double3 s, double3 v, __global const float 
         if (!(r >= 0.0 && c >= 0.0 && r <= r_last && c <= c_last)) return miss;
         int qr = CLAMPI(FLOOR_NONNEG(r), 0, rows - 2), qc = CLAMPI(FLOOR_NONNEG(c), 0, cols - 2);
         int br = qr >> level, bc = qc >> level;
-        double bound = level > 0 ? (double)pyr[lv[3 * level - 3] + br * lv[3 * level - 1] + bc]
+        double bound = level > 0 ? pyramid_bound(pyr, lv, level, br, bc)
                                  : (double)dmax[qr * cols + qc];
-        double size = (double)(1 << level);
-        double t_out = 1.0;
-        if (ur != 0.0) {
-            double edge = ur > 0.0 ? RAY_MIN((br + 1) * size, r_last) : br * size;
-            t_out = RAY_MIN(t_out, (edge - ra) * iur);
-        }
-        if (uc != 0.0) {
-            double edge = uc > 0.0 ? RAY_MIN((bc + 1) * size, c_last) : bc * size;
-            t_out = RAY_MIN(t_out, (edge - ca) * iuc);
-        }
-        t_out = RAY_MAX(t_out, t);
+        double t_out = pyramid_block_exit(ra, ca, ur, uc, iur, iuc, br, bc, level, r_last,
+                                          c_last, t, 1.0);
         if (ga.z + uh * t_out - mh > bound) { /* the whole block's stretch is above it */
             t = t_out + nudge;
             if (level < levels - 1) level++;
