@@ -176,7 +176,7 @@ class PreparedScene:
 
     def side_queue(self):
         """A second queue on the scene's device (the fused passes; made once)."""
-        q = self.__dict__.get("_side")
+        q = getattr(self, "_side", None)
         if q is None:
             import pyopencl as cl
 

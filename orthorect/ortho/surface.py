@@ -14,8 +14,7 @@ from .plan import flat_dem
 log = logging.getLogger("orthorect")
 
 
-def _footprint_bounds(model: GeoModel, dem: Dem, height: float
-                      ) -> tuple[float, float, float, float]:
+def _footprint_bounds(model: GeoModel, height: float) -> tuple[float, float, float, float]:
     """lon/lat bounds of the image's footprint at ``height`` (widened by 10 % each side)."""
     g = flat_dem(model, height).grid
     ny, nx = g.data.shape
@@ -28,7 +27,7 @@ def dem_holes(model: GeoModel, dem: Dem) -> int:
     z = dem.grid.data
     h = dem.median_ellipsoidal
     try:
-        r0, r1, c0, c1 = dem.cell_window(_footprint_bounds(model, dem, h))
+        r0, r1, c0, c1 = dem.cell_window(_footprint_bounds(model, h))
     except Exception:  # noqa: BLE001 - no footprint at that height: the plan says why
         return 0
     w = z[max(r0, 0):max(r1, 0), max(c0, 0):max(c1, 0)]
@@ -48,7 +47,7 @@ def prepare_surface(model: GeoModel, dem: Dem, fill: float | None) -> tuple[Dem,
                         dem.source, holes)
         return dem, {"dem_holes": holes}
     geoid = dem.median_ellipsoidal - dem.median_height
-    out = dem.filled(float(fill), _footprint_bounds(model, dem, float(fill) + geoid))
+    out = dem.filled(float(fill), _footprint_bounds(model, float(fill) + geoid))
     if out.filled_cells or out.added_cells:
         log.warning("--dem-fill %g: %d DEM holes and %d cells beyond its ends "
                     "given that height", fill, out.filled_cells, out.added_cells)

@@ -153,11 +153,16 @@ def _check_readable(path: Path, what: str, width: int, height: int,
                          "written")
 
 
+def _co_text(opts: OrthoOptions) -> str:
+    """The user's creation options as they typed them (``--co K=V ...``), for messages."""
+    return " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
+
+
 def _gdal_refused(what: str, opts: OrthoOptions, exc: Exception) -> OrthoError:
     """GDAL's refusal to write, as one line, not a traceback: with the user's creation
     options named (a JPEG of 16-bit values ...: a usage error), or, with none, failed work
     (a full disk ...)."""
-    co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
+    co = _co_text(opts)
     cause = exc.__cause__ or exc  # rasterio's 'Write failed' hides GDAL's reason there
     kind = OptionError if co else OrthoError
     return kind(f"{what}: GDAL cannot write the output"
@@ -180,7 +185,7 @@ def _create(tmp: Path, out: Path, plan: OutputPlan, opts: OrthoOptions):
             _probe(plan, out, opts)
             return rasterio.open(tmp, "w", **plan.profile)
     except (rasterio.errors.RasterioError, CPLE_BaseError, ValueError) as exc:
-        co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
+        co = _co_text(opts)
         raise OptionError(f"--out {out}: GDAL cannot create it with these options"
                          f"{' (' + co + ')' if co else ''}: {exc.__cause__ or exc}") from None
 
@@ -201,7 +206,7 @@ def _probe(plan: OutputPlan, out: Path, opts: OrthoOptions) -> None:
         with mem.open() as src:
             back = src.read()
     if not np.any(back):
-        co = " ".join(f"--co {k}={v}" for k, v in opts.creation_options.items())
+        co = _co_text(opts)
         raise OptionError(f"--out {out}: GDAL wrote no pixel with these options"
                           f"{' (' + co + ')' if co else ''}: its codec refused the "
                           f"{prof['count']} band(s) of {prof['dtype']} (JPEG and WEBP take Byte)")
