@@ -65,7 +65,7 @@ def main() -> None:
             subprocess.run([sys.executable, "-m", "orthorect.cli", "simulate", str(d),
                             "--sensor", "zy3-nadir", "--seed", "7", "--lines", str(args.size),
                             "--samples", str(args.size), "--no-render", "--dem-cell", "30",
-                            "--relief", "2000", "--gcps", "0"], check=True)
+                            "--relief", "2000", "--gcps", "0", "--control", "0"], check=True)
         results = {}
         for mode in args.modes.split(","):
             runs = []
