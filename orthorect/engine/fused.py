@@ -4,14 +4,16 @@ Per output pixel the DEM height, the source (line, sample) from the tile's 3-D i
 resampling of the source window read in the image's own type and the conversion to the output
 type, in one work-item (``fused_grid_<dtype>``). It computes what ``ortho_grid_fused``
 (:meth:`TileKernels.grid_buffer`), ``resample`` (:func:`resample_coords`) and ``to_<int>`` compute
-one after the other, with the same arithmetic, so the same values (``tests/test_speed.py`` holds
-them equal bit for bit, and to the numpy twins
+one after the other, its interpolations evaluated along rows (a + ax * b per cell, four pixels
+at a time in double4 where a run lies in one cell), so the same values to rounding
+(``tests/test_speed.py`` holds them to the three kernels, and to the numpy twins
 :func:`orthorect.engine.reference_ortho.ortho_grid`, :func:`orthorect.engine.reference.resample`
 and :func:`orthorect.engine.resample.to_dtype`).
 
 What it saves (measured on the 54 Mpx RPC job of ``bench/vs_gdal.py``, 2 cores, PoCL): the
 16 bytes of coordinates per pixel written and read back, the host's float32 copy of each
-source window, two launches per tile.
+source window, two launches per tile; the row form and the double4 lanes: 14.0 -> 7.3 CPU ms
+per 512 x 512 uint16 bilinear tile (nearest 10.5 -> 7.1, bicubic 18.5 -> 14.3).
 """
 
 from __future__ import annotations
