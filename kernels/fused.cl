@@ -42,8 +42,10 @@ ALWAYS_INLINE double4 fused_grid_row(__global const double *q, int gx, double ay
                      (q[3] * (1.0 - ay) + q1[3] * ay) - sa);
 }
 
-/* bilinear resampling of an integer source without nodata: resample_at's method 1 without the
- * taps' bookkeeping (an integer tap is finite: a tap of weight 0 adds 0 exactly). The taps are
+/* bilinear resampling of an integer source: resample_at's method 1 without the taps'
+ * bookkeeping (an integer tap is finite: a tap of weight 0 adds 0 exactly, and only a source
+ * nodata value in a tap of weight > 0, or in the first tap, makes the band's result nodata:
+ * resample_at's "used" taps, has_nd the source has a nodata value, nd that value). The taps are
  * clamped to the window only: the host's window holds the support, clamped to the image, of
  * every point inside the image (resample_at's second clamp is its safety net), so that clamp
  * alone gives the same taps. */
@@ -51,7 +53,7 @@ ALWAYS_INLINE double4 fused_grid_row(__global const double *q, int gx, double ay
     ALWAYS_INLINE void fused_bilinear_##SFX(                                                      \
         __global const ST *src, int bands, int src_rows, int src_cols, int row0, int col0,        \
         int img_lines, int img_samples, double line, double sample, __global OT *dst, size_t n,   \
-        size_t i, float dst_nodata, double out_nodata) {                                          \
+        size_t i, int has_nd, float nd, float dst_nodata, double out_nodata) {                    \
         if (!(line >= -0.5 && line <= img_lines - 0.5 && sample >= -0.5 &&                        \
               sample <= img_samples - 0.5)) {                                                     \
             for (int b = 0; b < bands; b++) dst[b * n + i] = CONV(dst_nodata, out_nodata);        \
@@ -66,9 +68,13 @@ ALWAYS_INLINE double4 fused_grid_row(__global const double *q, int gx, double ay
         __global const ST *pa = src + (size_t)ra * (size_t)src_cols;                              \
         __global const ST *pb = src + (size_t)rb * (size_t)src_cols;                              \
         for (int b = 0; b < bands; b++) {                                                         \
-            double va = (double)pa[ca] * (1.0 - ws) + (double)pa[cb] * ws;                        \
-            double vb = (double)pb[ca] * (1.0 - ws) + (double)pb[cb] * ws;                        \
-            dst[b * n + i] = CONV((float)(va * (1.0 - wl) + vb * wl), out_nodata);                \
+            float aa = pa[ca], ab = pa[cb], ba = pb[ca], bb = pb[cb];                             \
+            double va = (double)aa * (1.0 - ws) + (double)ab * ws;                                \
+            double vb = (double)ba * (1.0 - ws) + (double)bb * ws;                                \
+            int bad = has_nd && (aa == nd || (ws != 0.0 && ab == nd) ||                           \
+                                 (wl != 0.0 && (ba == nd || (ws != 0.0 && bb == nd))));           \
+            dst[b * n + i] = CONV(bad ? dst_nodata : (float)(va * (1.0 - wl) + vb * wl),          \
+                                  out_nodata);                                                    \
             pa += plane;                                                                          \
             pb += plane;                                                                          \
         }                                                                                         \
@@ -144,7 +150,7 @@ ALWAYS_INLINE double4 fused_floor4(double4 x) {
     ALWAYS_INLINE void fused_bilinear4_##SFX(                                                     \
         __global const ST *src, int bands, int src_rows, int src_cols, int row0, int col0,        \
         int img_lines, int img_samples, double4 line, double4 sample, __global OT *dst,          \
-        size_t n, size_t i, float dst_nodata, double out_nodata) {                                \
+        size_t n, size_t i, int has_nd, float nd, float dst_nodata, double out_nodata) {          \
         long4 in = (line >= -0.5) & (line <= img_lines - 0.5) & (sample >= -0.5) &                \
                    (sample <= img_samples - 0.5);                                                 \
         line = SEL4((double4)0.0, line, in);                                                      \
@@ -166,6 +172,12 @@ ALWAYS_INLINE double4 fused_floor4(double4 x) {
             double4 va = vaa * (1.0 - ws) + vab * ws;                                             \
             double4 vb = vba * (1.0 - ws) + vbb * ws;                                             \
             double4 x = convert_double4(convert_float4(va * (1.0 - wl) + vb * wl));               \
+            if (has_nd) { /* fused_bilinear's used taps */                                        \
+                double d = (double)nd;                                                            \
+                long4 bad = (vaa == d) | ((ws != 0.0) & (vab == d)) |                             \
+                            ((wl != 0.0) & ((vba == d) | ((ws != 0.0) & (vbb == d))));            \
+                x = SEL4(x, (double4)(double)dst_nodata, bad);                                    \
+            }                                                                                     \
             x = SEL4((double4)(double)dst_nodata, x, in);                                         \
             long4 nd = (x != x) | (x == out_nodata);                                              \
             double4 f = x + 0.5;                                                                  \
@@ -187,8 +199,8 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
 
 /* FUSED_RUN4(SFX, FAST): the uniform run of FUSED_KERNEL (x0 .. x1 - 1, FUSED_RUN pixels in
  * coarse cell (ciy, ix) and grid cell (giy, jx)), four pixels at a time: heights and coordinates
- * in double4; the resampling in double4 on the fast path (FAST: an integer source, bilinear,
- * no source nodata), else resample_at lane by lane */
+ * in double4; the resampling in double4 on the fast path (FAST: an integer source, bilinear),
+ * else resample_at lane by lane */
 #define FUSED_RUN4(SFX, FAST)                                                                     \
     {                                                                                             \
         int k = ciy * g_cols + ix;                                                                \
@@ -213,7 +225,8 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
             size_t i = (size_t)y * (size_t)width + x;                                             \
             if (FAST && fast) {                                                                   \
                 FUSED_FAST4_##FAST(SFX, src, bands, src_rows, src_cols, row0, col0, img_lines,    \
-                                   img_samples, line, sample, out, n, i, dst_nodata, out_nodata); \
+                                   img_samples, line, sample, out, n, i, has_src_nodata,        \
+                                   src_nodata, dst_nodata, out_nodata);                           \
             } else {                                                                              \
                 double ll[4], ss[4];                                                              \
                 vstore4(line, 0, ll);                                                             \
@@ -230,7 +243,7 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
 #define FUSED_FAST_1(SFX, ...) fused_bilinear_##SFX(__VA_ARGS__)
 #define FUSED_FAST_0(SFX, ...)
 
-/* FAST: the source is an integer type (its bilinear tiles without nodata take fused_bilinear);
+/* FAST: the source is an integer type (its bilinear tiles take fused_bilinear);
  * has_geoid = 0: the geoid grid is all zeros and not read */
 #define FUSED_KERNEL(NAME, SFX, ST, OT, FAST)                                                     \
     __kernel void NAME(__global OT *out, int width, int height, GROUND_ARGS, GRID_ARGS,           \
@@ -246,7 +259,7 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
         size_t n = (size_t)width * (size_t)height;                                                \
         const double py = (double)y, cinv = 1.0 / g_step, ginv = 1.0 / gstep;                     \
         const double idh = levels > 1 ? 1.0 / dh : 0.0;                                           \
-        const int fast = FAST && method == 1 && !has_src_nodata;                                  \
+        const int fast = FAST && method == 1;                                                     \
         /* the row's cells and weights: the coarse grids' and the 3-D grid's */                   \
         double cfy = py * cinv, gfy = py * ginv;                                                  \
         int ciy = CLAMPI(FLOOR_NONNEG(cfy), 0, g_rows - 2);                                       \
@@ -299,7 +312,8 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
             size_t i = (size_t)y * (size_t)width + x;                                             \
             if (FAST && fast)                                                                     \
                 FUSED_FAST_##FAST(SFX, src, bands, src_rows, src_cols, row0, col0, img_lines,     \
-                                  img_samples, line, sample, out, n, i, dst_nodata, out_nodata);  \
+                                  img_samples, line, sample, out, n, i, has_src_nodata,         \
+                                  src_nodata, dst_nodata, out_nodata);                            \
             else                                                                                  \
                 resample_at_##SFX(src, bands, src_rows, src_cols, row0, col0, img_lines,          \
                                   img_samples, line, sample, out, n, i, method, src_nodata,       \
