@@ -88,19 +88,22 @@ FUSED_BILINEAR(i16, short, short, to_int16_value)
  * code, lane by lane, in double4. PoCL does not vectorise the per-run loop across work-items
  * (measured: scalar code, no ymm arithmetic); the explicit vectors are the CPU's SIMD lanes
  * (AVX2: 4 doubles), a GPU runs them one after the other. ---- */
-#define SEL4(a, b, m) select((a), (b), (m)) /* b where m, else a */
-#define CLAMP4(v, lo, hi) SEL4(SEL4((v), (int4)(lo), (v) < (lo)), (int4)(hi), (v) > (hi))
+/* b where the mask m (a comparison's: all bits set) is, else a; as bit operations, which PoCL
+ * inlines (its select() was a call per use in the vector loop) */
+#define SELD(a, b, m) as_double4((as_long4(a) & ~(m)) | (as_long4(b) & (m))) /* double4, long4 */
+#define SELI(a, b, m) (((a) & ~(m)) | ((b) & (m)))                           /* int4, int4 */
+#define CLAMP4(v, lo, hi) SELI(SELI((v), (int4)(lo), (v) < (lo)), (int4)(hi), (v) > (hi))
 
 /* dem_bilinear of four points (NaN outside the window or next to a hole) */
 ALWAYS_INLINE double4 fused_dem4(__global const float *z, int rows, int cols, double4 row,
                                  double4 col) {
     long4 in = (row >= 0.0) & (col >= 0.0) & (row <= (double)(rows - 1)) &
                (col <= (double)(cols - 1));
-    row = SEL4((double4)0.0, row, in);
-    col = SEL4((double4)0.0, col, in);
+    row = SELD((double4)0.0, row, in);
+    col = SELD((double4)0.0, col, in);
     int4 r = convert_int4(row), c = convert_int4(col); /* >= 0: truncation is floor */
-    r = SEL4(r, (int4)(rows - 2), r > rows - 2);
-    c = SEL4(c, (int4)(cols - 2), c > cols - 2);
+    r = SELI(r, (int4)(rows - 2), r > rows - 2);
+    c = SELI(c, (int4)(cols - 2), c > cols - 2);
     double4 fr = row - convert_double4(r), fc = col - convert_double4(c);
     int4 k = r * cols + c;
     float4 a = (float4)(z[k.s0], z[k.s1], z[k.s2], z[k.s3]);
@@ -110,7 +113,7 @@ ALWAYS_INLINE double4 fused_dem4(__global const float *z, int rows, int cols, do
     float4 e = (float4)(z[k.s0 + 1], z[k.s1 + 1], z[k.s2 + 1], z[k.s3 + 1]);
     double4 v = (convert_double4(a) * (1.0 - fc) + convert_double4(b) * fc) * (1.0 - fr) +
                 (convert_double4(d) * (1.0 - fc) + convert_double4(e) * fc) * fr;
-    return SEL4((double4)NAN, v, in);
+    return SELD((double4)NAN, v, in);
 }
 
 /* lagrange_weights (grid3d.cl) of four points */
@@ -141,7 +144,7 @@ ALWAYS_INLINE void fused_lagrange4(int levels, double4 t, double4 *w) {
 /* floor of values >= -1 (resample_floor) */
 ALWAYS_INLINE double4 fused_floor4(double4 x) {
     double4 t = convert_double4(convert_int4(x));
-    return SEL4(t, t - 1.0, t > x);
+    return SELD(t, t - 1.0, t > x);
 }
 
 /* fused_bilinear of four points and the conversion of to_<int>_value (resample.cl), lane by
@@ -153,8 +156,8 @@ ALWAYS_INLINE double4 fused_floor4(double4 x) {
         size_t n, size_t i, int has_nd, float nd, float dst_nodata, double out_nodata) {          \
         long4 in = (line >= -0.5) & (line <= img_lines - 0.5) & (sample >= -0.5) &                \
                    (sample <= img_samples - 0.5);                                                 \
-        line = SEL4((double4)0.0, line, in);                                                      \
-        sample = SEL4((double4)0.0, sample, in);                                                  \
+        line = SELD((double4)0.0, line, in);                                                      \
+        sample = SELD((double4)0.0, sample, in);                                                  \
         double4 fl = fused_floor4(line), fs = fused_floor4(sample);                               \
         double4 wl = line - fl, ws = sample - fs;                                                 \
         int4 l0 = convert_int4(fl), s0 = convert_int4(fs);                                        \
@@ -176,19 +179,24 @@ ALWAYS_INLINE double4 fused_floor4(double4 x) {
                 double d = (double)nd;                                                            \
                 long4 bad = (vaa == d) | ((ws != 0.0) & (vab == d)) |                             \
                             ((wl != 0.0) & ((vba == d) | ((ws != 0.0) & (vbb == d))));            \
-                x = SEL4(x, (double4)(double)dst_nodata, bad);                                    \
+                x = SELD(x, (double4)(double)dst_nodata, bad);                                    \
             }                                                                                     \
-            x = SEL4((double4)(double)dst_nodata, x, in);                                         \
+            x = SELD((double4)(double)dst_nodata, x, in);                                         \
             long4 nd = (x != x) | (x == out_nodata);                                              \
             double4 f = x + 0.5;                                                                  \
-            int4 k = convert_int4(SEL4(f, (double4)0.0, nd | (x <= LO) | (x >= HI)));             \
+            int4 k = convert_int4(SELD(f, (double4)0.0, nd | (x <= LO) | (x >= HI)));             \
             double4 kd = convert_double4(k);                                                      \
-            k = SEL4(k, k - 1, convert_int4(kd > f));                                             \
-            k = SEL4(k, k - 1, convert_int4(kd == f) & ((k & 1) != 0));                           \
-            k = SEL4(k, (int4)(int)LO, convert_int4(x <= LO));                                    \
-            k = SEL4(k, (int4)(int)HI, convert_int4(x >= HI));                                    \
-            k = SEL4(k, (int4)(int)out_nodata, convert_int4(nd));                                 \
-            vstore4(convert_##OT##4(k), 0, dst + b * n + i);                                      \
+            k = SELI(k, k - 1, convert_int4(kd > f));                                             \
+            k = SELI(k, k - 1, convert_int4(kd == f) & ((k & 1) != 0));                           \
+            k = SELI(k, (int4)(int)LO, convert_int4(x <= LO));                                    \
+            k = SELI(k, (int4)(int)HI, convert_int4(x >= HI));                                    \
+            k = SELI(k, (int4)(int)out_nodata, convert_int4(nd));                                 \
+            OT##4 o = convert_##OT##4(k); /* (vstore4 was a call) */                              \
+            __global OT *d = dst + b * n + i;                                                     \
+            d[0] = o.s0;                                                                          \
+            d[1] = o.s1;                                                                          \
+            d[2] = o.s2;                                                                          \
+            d[3] = o.s3;                                                                          \
             p += plane;                                                                           \
         }                                                                                         \
     }
@@ -228,9 +236,8 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
                                    img_samples, line, sample, out, n, i, has_src_nodata,        \
                                    src_nodata, dst_nodata, out_nodata);                           \
             } else {                                                                              \
-                double ll[4], ss[4];                                                              \
-                vstore4(line, 0, ll);                                                             \
-                vstore4(sample, 0, ss);                                                           \
+                double ll[4] = {line.s0, line.s1, line.s2, line.s3};                              \
+                double ss[4] = {sample.s0, sample.s1, sample.s2, sample.s3};                      \
                 for (int j = 0; j < 4; j++)                                                       \
                     resample_at_##SFX(src, bands, src_rows, src_cols, row0, col0, img_lines,      \
                                       img_samples, ll[j], ss[j], out, n, i + j, method,           \
