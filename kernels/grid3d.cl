@@ -1,6 +1,7 @@
 /* Orthorectification coordinates of a tile: for every output pixel the source (line, sample).
  *
- * ortho_exact: ground point of the pixel (ground.cl) then the exact inverse (inverse.cl).
+ * ortho_exact: ground point of the pixel (ground.cl) then the exact inverse (inverse.cl's
+ *              inverse_newton_fast).
  * ortho_grid:  the exact inverse sampled on a 3-D grid (tile x, tile y, K heights spanning the
  *              tile's DEM range), interpolated per pixel: bilinear in x, y and Lagrange through
  *              the K levels at the pixel's own DEM height.
@@ -22,13 +23,10 @@ __kernel void ortho_exact(__global double *out, int width, int height,
     double2 xy = tile_xy(pix, width);
     double3 g = pixel_geodetic(&gg, xy.x, xy.y);
     double2 ls = (double2)(NAN, NAN);
-    if (isfinite(g.z)) {
-        double3 p = geodetic_to_ecef(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
+    if (IS_FINITE(g.z)) {
+        double3 p = geodetic_to_ecef_arith(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
         double l0 = has_start ? start[2 * pix] : NAN, s0 = has_start ? start[2 * pix + 1] : NAN;
-        if (isfinite(l0) && isfinite(s0))
-            ls = inverse_newton(&lt, &dt, p, l0, s0, tol, max_iter, limit);
-        else
-            ls = inverse_exact(&lt, &dt, guess, p, tol, max_iter, limit);
+        ls = inverse_fast_from(&lt, &dt, guess, p, l0, s0, tol, max_iter, limit);
     }
     out[2 * i] = ls.x;
     out[2 * i + 1] = ls.y;

@@ -61,15 +61,47 @@ class DeviceTables:
                 np.float64(tol), np.int32(max_iter), np.float64(self.limit)]
 
 
-def inverse_points(dev: DeviceTables, xyz: np.ndarray, tol: float = 1e-8) -> np.ndarray:
-    """Exact inverse of ECEF points ``(n, 3)`` on the device: ``(n, 2)`` (line, sample)."""
+def inverse_points(dev: DeviceTables, xyz: np.ndarray, tol: float = 1e-8,
+                   start: np.ndarray | None = None, fast: bool = False) -> np.ndarray:
+    """Exact inverse of ECEF points ``(n, 3)`` on the device: ``(n, 2)`` (line, sample).
+
+    ``fast=False``: the twin's Newton (forward-difference Jacobian) from the affine guess, as
+    the grid nodes are computed. ``fast=True``: the per-pixel Newton of ``ortho_exact``
+    (analytic Jacobian, polynomial trigonometry, inverse.cl), from ``start`` ``(n, 2)`` where
+    given and finite, else from the affine guess.
+    """
     eng = dev.engine
     pts = np.ascontiguousarray(xyz.reshape(-1, 3), dtype=np.float64)
     n = pts.shape[0]
     b_out = work_buffer(eng, n * 16)
-    launch(eng, "inverse_points", n, const_buffer(eng, pts), b_out, np.int32(n),
-           *dev.args(tol))
+    has_start = start is not None
+    sb = const_buffer(eng, np.reshape(start, (n, 2)) if has_start else np.zeros(2))
+    launch(eng, "inverse_points", n, const_buffer(eng, pts), b_out, np.int32(n), sb,
+           np.int32(has_start), np.int32(fast), *dev.args(tol))
     return read_back(eng, b_out, (n, 2)).reshape(xyz.shape[:-1] + (2,))
+
+
+def arith_points(x: np.ndarray, engine: Engine | None = None) -> np.ndarray:
+    """The fast Newton's polynomial sin, cos and tan (inverse.cl ``sincos_arith``,
+    ``tan_arith``) at ``x`` (radians): ``(n, 3)``; the tests hold them to numpy's."""
+    eng = engine or get_engine()
+    x = np.ascontiguousarray(np.ravel(x), dtype=np.float64)
+    out = work_buffer(eng, x.size * 24)
+    launch(eng, "trig_arith_points", x.size, const_buffer(eng, x), out, np.int32(x.size))
+    return read_back(eng, out, (x.size, 3))
+
+
+def arith_ecef(lon: np.ndarray, lat: np.ndarray, h: np.ndarray,
+               engine: Engine | None = None) -> np.ndarray:
+    """inverse.cl ``geodetic_to_ecef_arith`` of (lon, lat) in radians and h in metres:
+    ``(n, 3)``; the tests hold it to :func:`orthorect.earth.geodetic_to_ecef`."""
+    eng = engine or get_engine()
+    llh = np.ascontiguousarray(np.stack(np.broadcast_arrays(lon, lat, h), axis=-1).reshape(-1, 3),
+                               dtype=np.float64)
+    n = llh.shape[0]
+    out = work_buffer(eng, n * 24)
+    launch(eng, "ecef_arith_points", n, const_buffer(eng, llh), out, np.int32(n))
+    return read_back(eng, out, (n, 3))
 
 
 class RigorousDevice:

@@ -1,0 +1,73 @@
+"""The per-pixel Newton of exact mode (inverse.cl ``inverse_newton_fast``: analytic Jacobian,
+polynomial trigonometry, a step inside the tables' segments accepted at once) against numpy,
+ERFA and the twin's root (``image_from_ground`` on the same tables, forward differences)."""
+
+from __future__ import annotations
+
+import erfa
+import numpy as np
+import pytest
+from foreign_scenes import KINDS, make_scene
+
+from orthorect.engine.inverse import (
+    EXACT_STEP_TOL,
+    DeviceTables,
+    arith_ecef,
+    arith_points,
+    inverse_points,
+)
+from orthorect.model.locate import ground_at_height, image_from_ground
+from orthorect.model.sensor import SensorModel
+from orthorect.model.tables import TableModel
+from orthorect.scene import from_dict
+
+
+def test_polynomial_trigonometry_against_numpy():
+    x = np.concatenate([np.linspace(-4.0, 4.0, 100001), np.linspace(-1e3, 1e3, 10001),
+                        [0.0, -0.0, np.pi / 4, -np.pi / 4, np.pi / 2, np.pi]])
+    got = arith_points(x)
+    for j, f in enumerate((np.sin, np.cos)):
+        ref = f(x)
+        # within 2 ulp of the value (of 1 for |value| < 1: absolute)
+        assert np.all(np.abs(got[:, j] - ref) <= 2 * np.spacing(np.maximum(np.abs(ref), 1.0)))
+    ok = np.abs(np.cos(x)) > 1e-3
+    t = np.tan(x[ok])
+    assert np.all(np.abs(got[ok, 2] - t) <= 1e-15 * np.maximum(np.abs(t), 1.0))
+    assert got[x.size - 6, 0] == 0.0 and got[x.size - 6, 1] == 1.0
+
+
+def test_polynomial_ecef_against_erfa():
+    rng = np.random.default_rng(0)
+    n = 50000
+    lon, lat = rng.uniform(-np.pi, np.pi, n), rng.uniform(-np.pi / 2, np.pi / 2, n)
+    h = rng.uniform(-500.0, 9000.0, n)
+    assert np.max(np.abs(arith_ecef(lon, lat, h) - erfa.gd2gc(1, lon, lat, h))) < 1e-8
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_fast_newton_lands_on_the_twins_root(kind):
+    model = SensorModel(from_dict(make_scene(kind, 31)))
+    tm = TableModel(model)
+    rng = np.random.default_rng(5)
+    n = 4000
+    line = rng.uniform(-20, model.lines + 20, n)  # a little outside the image too
+    sample = rng.uniform(-20, model.samples + 20, n)
+    p = ground_at_height(model, line, sample, rng.uniform(-100, 3000, n), extrapolate=True)
+    dev = DeviceTables.upload(tm)
+    root = np.stack(image_from_ground(tm, p), axis=1)
+    assert np.all(np.isfinite(root))
+    # from the affine guess, and from starts as far off as an unrefined grid (0.05 px: most
+    # steps end in their segments and are accepted after one step; some cross a segment's end,
+    # where one step alone is off by up to 2.5e-5 px on these scenes) and farther (3 px)
+    got = [inverse_points(dev, p, fast=True),
+           inverse_points(dev, p, EXACT_STEP_TOL, fast=True)]
+    for off in (0.05, 3.0):
+        start = root + rng.uniform(-off, off, root.shape)
+        got.append(inverse_points(dev, p, EXACT_STEP_TOL, start=start, fast=True))
+    for g in got:
+        assert np.max(np.abs(g - root)) < 2e-8
+    # a start that is not finite is the affine guess
+    start = root.copy()
+    start[::2] = np.nan
+    g = inverse_points(dev, p, EXACT_STEP_TOL, start=start, fast=True)
+    assert np.max(np.abs(g - root)) < 2e-8
