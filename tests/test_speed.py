@@ -190,46 +190,35 @@ def test_fused_types_and_runs():
                       0, 0, 4, 4, 1, None, float("nan"))
 
 
-def _texture_direct(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
-    """The simulator's texture written plainly (full-size grids, out of place), as it was before
-    it was made to run by blocks and in place: the faster one must give the same values."""
-    def fbm(beta):
-        fy = np.fft.fftfreq(ny)[:, None]
-        fx = np.fft.rfftfreq(nx)[None, :]
-        f = np.sqrt(fx * fx + fy * fy)
-        f[0, 0] = 1.0
-        amp = f ** (-beta / 2)
-        amp[0, 0] = 0.0
-        spec = amp * (rng.normal(size=amp.shape) + 1j * rng.normal(size=amp.shape))
-        z = np.fft.irfft2(spec, s=(ny, nx))
-        return (z - z.mean()) / z.std()
-
-    fields = fbm(2.0)
-    detail = fbm(1.0)
-    img = 480 + 140 * fields + 40 * detail
-    yy, xx = np.mgrid[0:ny, 0:nx].astype(np.float64)
-    for _ in range(6):
-        ang = rng.uniform(0, np.pi)
-        off = rng.uniform(-0.4, 0.4) * min(nx, ny)
-        d = np.abs(np.cos(ang) * (xx - nx / 2) + np.sin(ang) * (yy - ny / 2) - off)
-        img = np.where(d < 2.0, 850.0, img)
-    for _ in range(max(10, nx * ny // 20000)):
-        cy, cx = rng.integers(0, ny), rng.integers(0, nx)
-        hy, hx = rng.integers(2, 12, size=2)
-        img[max(cy - hy, 0):cy + hy, max(cx - hx, 0):cx + hx] = rng.choice([120.0, 900.0])
-    k = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)
-    k /= k.sum()
-    img = np.apply_along_axis(lambda r: np.convolve(r, k, mode="same"), 1, img)
-    img = np.apply_along_axis(lambda c: np.convolve(c, k, mode="same"), 0, img)
-    return np.clip(img, 0, 1023).astype(np.float32)
+@pytest.mark.parametrize("bicubic", [False, True])
+@pytest.mark.parametrize("geoid", [False, True])
+def test_error_check_points_on_the_host_equal_the_device(bicubic, geoid):
+    """The grid's error check runs on the host (ortho/tiles.py: no round trip to a device
+    busy with the tile before): the point twins give ortho_grid_at's heights and coordinates,
+    and the DEM read around the points only gives the whole DEM's values (edges, holes,
+    points outside, the bicubic fallback next to the edges)."""
+    height, width = 45, 70
+    cg, dem, nodes, step, h0, dh = _tile(height, width, 16.0, 3, geoid, 11)
+    kern = TileKernels(None, dem, bicubic=bicubic, engine=get_engine())
+    idx = np.random.default_rng(3).choice(height * width, 400, replace=False).astype(np.int32)
+    px, py = (idx % width).astype(float), (idx // width).astype(float)
+    g = refo.geodetic_points(cg, dem, px, py, bicubic)
+    full = refo.pixel_geodetic(cg, dem, height, width, bicubic).reshape(-1, 3)[idx]
+    assert np.array_equal(np.isnan(g), np.isnan(full))
+    assert np.array_equal(g[np.isfinite(g)], full[np.isfinite(full)])  # the same values
+    assert 0.05 < np.mean(np.isnan(g[:, 2])) < 0.6  # holes and the outside both met
+    got = refo.grid_points(g[:, 2], px, py, nodes, step, h0, dh)
+    want = kern.grid_at(cg, width, idx, nodes, step, h0, dh)  # the kernel
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    assert np.nanmax(np.abs(got - want)) < 1e-9
+    # a window of one point, the DEM's corners and beyond it
+    z = dem
+    rr = np.array([0.0, 0.0, 39.0, 39.0, 0.5, 38.7, -0.1, 39.2, np.nan, 1.2])
+    cc = np.array([0.0, 39.0, 0.0, 39.0, 38.9, 0.3, 5.0, 5.0, 3.0, np.nan])
+    for k in range(rr.size):
+        one = refo.dem_sample_points(z, rr[k:k + 1], cc[k:k + 1], bicubic)
+        whole = refo.dem_sample(z, rr[k:k + 1], cc[k:k + 1], bicubic)
+        assert np.array_equal(one, whole, equal_nan=True)
+    assert np.all(np.isnan(refo.dem_sample_points(z, np.array([50.0]), np.array([3.0]))))
 
 
-@pytest.mark.parametrize("shape", [(97, 130), (1100, 260)])  # one block of rows, and two
-def test_texture_by_blocks_gives_the_same_values(shape):
-    from orthorect.simulate import terrain
-
-    got = terrain.texture(np.random.default_rng(11), *shape)
-    want = _texture_direct(np.random.default_rng(11), *shape)
-    assert got.dtype == np.float32 and got.shape == shape
-    assert np.array_equal(got, want)
-    assert np.ptp(got) > 300  # fields, roads and buildings are there

@@ -2,9 +2,14 @@
 
 Writes ``scene.json`` (nominal model), ``truth.json`` (the same with injected errors: mounting,
 constant attitude bias, look-angle bias, time offset; the values under ``extra.injected``),
-``dem.tif`` (ellipsoidal heights, EPSG:4326), ``texture.tif`` (the georeferenced reference),
-``image.tif`` (the raw image: every pixel's ground point found by DEM ray intersection through
-``truth.json``, the texture sampled there) and ``gcps.csv`` (control and check points).
+``dem.tif`` (ellipsoidal heights, EPSG:4326), ``texture.tif`` (the georeferenced reference,
+procedural, made by tiles: :mod:`orthorect.simulate.texture`), ``image.tif`` (the raw image:
+every pixel's ground point found by DEM ray intersection through ``truth.json``, the texture
+sampled there, bilinear) and ``gcps.csv`` (control and check points).
+
+A seed (with the same options) reproduces a scene bit for bit within one version of the
+simulator, not across versions (the texture was made otherwise before, and may be again).
+Memory: the image, the DEM and a few texture tiles (the texture is never whole in memory).
 
 Independence: the orbit and its ITRF ephemeris are built with ``erfa.c2t06a`` called directly and
 with Keplerian motion, not with the engine's interpolated Earth rotation. The renderer casts the
@@ -31,7 +36,7 @@ from ..model.locate import ground_at_height, intersect_dem
 from ..model.los import matrix_quaternion, quaternion_matrix
 from ..model.sensor import SensorModel
 from ..scene import SceneModel, save
-from . import sensors, terrain
+from . import sensors, terrain, texture
 from .orbit import make_scene
 
 
@@ -176,9 +181,11 @@ FAST_DEFLATE = {"zlevel": 1, "num_threads": "ALL_CPUS"}
 RENDER_CHUNK_PIXELS = 1 << 18
 
 
-def render(model: SensorModel, dem: Dem, tex: Grid, progress=None,
+def render(model: SensorModel, dem: Dem, tex, progress=None,
            chunk_pixels: int = RENDER_CHUNK_PIXELS) -> tuple[np.ndarray, int]:
-    """Raw image through ``model``: DEM ray intersection per pixel, texture sampled there.
+    """Raw image through ``model``: DEM ray intersection per pixel, texture sampled there
+    (``tex.sample(lon, lat)``: a :class:`~orthorect.dem.Grid` or the simulator's
+    :class:`~orthorect.simulate.texture.TiledTexture`, bilinear, NaN outside).
 
     Returns the uint16 image (the texture value rounded; 0 where the ray misses the DEM or the
     texture) and the number of those holes. The rays go through the ray kernel's max-height
@@ -358,15 +365,21 @@ def simulate(outdir: str | Path, opts: SimulationOptions, progress=None) -> dict
 
     holes = 0
     if opts.render:
-        # texture at about half the ground sample distance
-        say("texture")
+        # texture at about half the ground sample distance, made by tiles as the rays ask
+        # for them (each written to texture.tif when made), then the tiles no ray saw
         ttr, tny, tnx = terrain.grid_for(bounds, min(sensor.gsd_across, sensor.gsd_along) / 2)
-        tex = terrain.texture(rng, tny, tnx)
+        spec = texture.TextureSpec.draw(rng, tny, tnx)
+        post = None
         if roofs is not None:  # roofs bright and plain on the texture: ghosts are easy to see
-            tex = roof_texture(tex, ttr, dem, roofs)
-        write_geotiff(out / "texture.tif", tex, ttr, "EPSG:4326", **FAST_DEFLATE)
-        tex_grid = Grid(tex, ttr, "EPSG:4326", str(out / "texture.tif"))
-        raw, holes = render(model, dem, tex_grid, progress=progress)
+            def post(tile: np.ndarray, tile_tr) -> np.ndarray:
+                return roof_texture(tile, tile_tr, dem, roofs)
+        tex_path = out / "texture.tif"
+        with texture.single_thread_blas(), \
+                texture.tiled_writer(tex_path, tny, tnx, ttr, **texture.TEXTURE_CO) as ds:
+            tex = texture.TiledTexture(spec, ttr, ds, post)
+            raw, holes = render(model, dem, tex, progress=progress)
+            say("texture")
+            tex.finish()
         write_geotiff(out / "image.tif", raw, nodata=0, **FAST_DEFLATE)
     else:  # not the texture seen through the model: only the geometry files are truth
         write_procedural_image(out / "image.tif", opts.lines, opts.samples)

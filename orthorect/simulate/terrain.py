@@ -1,4 +1,4 @@
-"""Synthetic terrain (ellipsoidal heights) and a reference texture, both in EPSG:4326."""
+"""Synthetic terrain (ellipsoidal heights, EPSG:4326); the reference texture is texture.py."""
 
 from __future__ import annotations
 
@@ -63,82 +63,6 @@ def terrain(rng: np.random.Generator, ny: int, nx: int, relief: float,
     z = ramp * rough**1.5
     z = (z - z.min()) / (z.max() - z.min())
     return base + relief * z
-
-
-def texture(rng: np.random.Generator, ny: int, nx: int) -> np.ndarray:
-    """A reference scene: fields, roads, buildings; float32 values in roughly 50-950."""
-    img = _fbm(rng, ny, nx, 2.0)  # the fields
-    img *= 140.0
-    img += 480.0
-    detail = _fbm(rng, ny, nx, 1.0)
-    detail *= 40.0
-    img += detail  # 480 + 140 fields + 40 detail, in place
-    del detail
-    # roads: a few straight bright lines, drawn by blocks of rows (the same values as on
-    # full-size coordinate grids, a fraction of the memory)
-    xx = np.arange(nx, dtype=np.float64)[None, :]
-    roads = [(rng.uniform(0, np.pi), rng.uniform(-0.4, 0.4) * min(nx, ny)) for _ in range(6)]
-    for r0 in range(0, ny, 1024):
-        yy = np.arange(r0, min(r0 + 1024, ny), dtype=np.float64)[:, None]
-        part = img[r0:r0 + yy.shape[0]]
-        for ang, off in roads:
-            d = np.abs(np.cos(ang) * (xx - nx / 2) + np.sin(ang) * (yy - ny / 2) - off)
-            part[d < 2.0] = 850.0
-    # buildings: dark and bright rectangles
-    for _ in range(max(10, nx * ny // 20000)):
-        cy, cx = rng.integers(0, ny), rng.integers(0, nx)
-        hy, hx = rng.integers(2, 12, size=2)
-        img[max(cy - hy, 0):cy + hy, max(cx - hx, 0):cx + hx] = rng.choice([120.0, 900.0])
-    # band-limit like the optics do (the grid is at GSD/2): the image samples it without aliasing
-    k = np.exp(-0.5 * (np.arange(-4, 5) / 1.2) ** 2)  # the optics PSF: sigma 0.6 GSD
-    k /= k.sum()
-    # (along rows, then along columns, by blocks: np.convolve(line, k, "same") of every line,
-    # zeros outside, as nine shifted sums -- the same values to rounding, 1e-13 of them)
-    blur_rows(img, k)
-    blur_cols(img, k)
-    return np.clip(img, 0, 1023, out=img).astype(np.float32)
-
-
-def blur_rows(a: np.ndarray, k: np.ndarray, block: int = 256) -> None:
-    """In place: each row of ``a`` becomes ``np.convolve(row, k, mode="same")`` (``k`` of odd
-    length, at most the row's; zeros beyond the ends), computed by blocks of ``block`` rows."""
-    n, h = a.shape[1], k.size // 2
-    if k.size > n:
-        raise ValueError(f"blur kernel of {k.size} taps longer than the rows ({n})")
-    for r0 in range(0, a.shape[0], block):
-        src = np.array(a[r0:r0 + block])
-        out = a[r0:r0 + block]
-        out *= k[h]
-        for j in range(k.size):
-            d = j - h  # out[i] += k[j] * src[i - d] (the convolution's flipped index)
-            if d > 0:
-                out[:, d:] += k[j] * src[:, :n - d]
-            elif d < 0:
-                out[:, :n + d] += k[j] * src[:, -d:]
-
-
-def blur_cols(a: np.ndarray, k: np.ndarray, block: int = 256) -> None:
-    """In place: each column of ``a`` becomes ``np.convolve(column, k, mode="same")``, by
-    blocks of ``block`` contiguous rows (the original rows just above a block carried over)."""
-    ny, h = a.shape[0], k.size // 2
-    if k.size > ny:
-        raise ValueError(f"blur kernel of {k.size} taps longer than the columns ({ny})")
-    block = max(block, h)
-    prev = a[:0].copy()  # the originals of rows [max(r0 - h, 0), r0)
-    for r0 in range(0, ny, block):
-        r1 = min(r0 + block, ny)
-        lo, hi = r0 - prev.shape[0], min(r1 + h, ny)
-        src = np.concatenate([prev, a[r0:hi]])  # originals of rows [lo, hi)
-        prev = src[max(r1 - h, lo) - lo:r1 - lo].copy()
-        out = a[r0:r1]
-        out *= k[h]
-        for j in range(k.size):
-            d = j - h  # out[i] += k[j] * orig[i - d]
-            if d == 0:
-                continue
-            i0, i1 = max(r0, lo + d), min(r1, hi + d)
-            if i1 > i0:
-                out[i0 - r0:i1 - r0] += k[j] * src[i0 - d - lo:i1 - d - lo]
 
 
 def city(rng: np.random.Generator, ny: int, nx: int, cell_m: float, relief: float,
