@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..earth import geodetic_to_ecef
-from ..model.locate import image_from_ground
-from ..model.tables import TableModel
 from .grids import CoarseGrids
 
 
@@ -62,6 +59,41 @@ def dem_sample(z: np.ndarray, row: np.ndarray, col: np.ndarray, bicubic: bool = 
     return np.where(inside, out, np.nan)
 
 
+def dem_sample_points(z: np.ndarray, row: np.ndarray, col: np.ndarray,
+                      bicubic: bool = False) -> np.ndarray:
+    """:func:`dem_sample` of a few points, reading only the DEM cells around them: the same
+    values (the window has a 2-cell margin and is clipped to the DEM, so a point is inside
+    it, and has its full bicubic support, exactly when it has them in the whole DEM; the
+    shift by whole cells is exact)."""
+    row, col = np.asarray(row, dtype=np.float64), np.asarray(col, dtype=np.float64)
+    out = np.full(row.shape, np.nan)
+    ok = np.isfinite(row) & np.isfinite(col)
+    if not np.any(ok):
+        return out
+    r0 = max(0, int(np.floor(row[ok].min())) - 2)
+    r1 = min(z.shape[0], int(np.ceil(row[ok].max())) + 3)
+    c0 = max(0, int(np.floor(col[ok].min())) - 2)
+    c1 = min(z.shape[1], int(np.ceil(col[ok].max())) + 3)
+    if r1 - r0 < 2 or c1 - c0 < 2:  # every point outside the DEM
+        return out
+    w = np.asarray(z[r0:r1, c0:c1], dtype=np.float32)
+    out[ok] = dem_sample(w, row[ok] - r0, col[ok] - c0, bicubic)
+    return out
+
+
+def geodetic_points(cg: CoarseGrids, dem: np.ndarray, px: np.ndarray, py: np.ndarray,
+                    bicubic: bool = False) -> np.ndarray:
+    """Twin of ``pixel_geodetic`` (ground.cl) at tile pixels (px, py): lon, lat, h, shape
+    ``px.shape + (3,)``; h NaN where the DEM has no value."""
+    lon = coarse_bilinear(cg.lon, cg.step, px, py)
+    lat = coarse_bilinear(cg.lat, cg.step, px, py)
+    r = coarse_bilinear(cg.drow, cg.step, px, py)
+    c = coarse_bilinear(cg.dcol, cg.step, px, py)
+    n = coarse_bilinear(cg.geoid, cg.step, px, py)
+    h = dem_sample_points(dem, r, c, bicubic) + n
+    return np.stack([lon, lat, h], axis=-1)
+
+
 def pixel_geodetic(cg: CoarseGrids, dem: np.ndarray, height: int, width: int,
                    bicubic: bool = False) -> np.ndarray:
     """Twin of ``tile_geodetic``: lon, lat, h per tile pixel, shape (height, width, 3)."""
@@ -75,9 +107,15 @@ def pixel_geodetic(cg: CoarseGrids, dem: np.ndarray, height: int, width: int,
     return np.stack([lon, lat, h], axis=-1)
 
 
-def ortho_exact(tm: TableModel, cg: CoarseGrids, dem: np.ndarray, height: int, width: int,
+def ortho_exact(tm, cg: CoarseGrids, dem: np.ndarray, height: int, width: int,
                 bicubic: bool = False) -> np.ndarray:
-    """Twin of ``ortho_exact``: (line, sample) per tile pixel, NaN where there is no height."""
+    """Twin of ``ortho_exact``: (line, sample) per tile pixel, NaN where there is no height.
+    ``tm``: a :class:`~orthorect.model.tables.TableModel`."""
+    # (imported here: the pipeline uses this module's point twins, and an RPC job then needs
+    # neither the rigorous model nor ERFA)
+    from ..earth import geodetic_to_ecef
+    from ..model.locate import image_from_ground
+
     g = pixel_geodetic(cg, dem, height, width, bicubic)
     ok = np.isfinite(g[..., 2])
     out = np.full((height, width, 2), np.nan)
@@ -94,10 +132,17 @@ def ortho_grid(h: np.ndarray, nodes: np.ndarray, gstep: float, h0: float, dh: fl
     ``h``: the pixels' heights (height, width), as ``tile_heights`` gives them.
     """
     height, width = h.shape
-    k, gy, gx, _ = nodes.shape
     py, px = np.mgrid[0:height, 0:width].astype(np.float64)
+    return grid_points(h, px, py, nodes, gstep, h0, dh)
+
+
+def grid_points(h: np.ndarray, px: np.ndarray, py: np.ndarray, nodes: np.ndarray,
+                gstep: float, h0: float, dh: float) -> np.ndarray:
+    """Twin of ``grid_coords`` (grid3d.cl) at tile pixels (px, py) of heights ``h`` (any one
+    shape): (line, sample), shape ``h.shape + (2,)``, NaN where ``h`` is not finite."""
+    k = nodes.shape[0]
     t = (h - h0) / dh if k > 1 else np.zeros_like(h)
-    out = np.zeros((height, width, 2))
+    out = np.zeros(h.shape + (2,))
     for lev in range(k):
         w = np.ones_like(t)
         for m in range(k):

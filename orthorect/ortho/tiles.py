@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dem import Dem
+from ..engine import reference_ortho as refo
 from ..engine.fused import grid_resample
 from ..engine.grids import CoarseGrids, Geodesy
 from ..engine.tile import TileKernels
@@ -161,10 +162,18 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
     if opts.mode == "grid":
         n = min(error_sample_count(opts.error_samples, height, width), height * width)
         idx = rng.choice(height * width, size=n, replace=False).astype(np.int32)
-        exact = kern.exact(cg, height, width, idx=idx)
+        # the samples' ground and grid coordinates on the host (numpy twins of ortho_grid_at,
+        # tests/test_tile_host.py): no round trip to a device busy with the tile before
+        px, py = (idx % width).astype(np.float64), (idx // width).astype(np.float64)
+        g = refo.geodetic_points(cg, geo.dem.grid.data, px, py, opts.dem_bicubic)
+        if kern.model.newton:  # the exact inverse iterates: on the device
+            exact = kern.exact(cg, height, width, idx=idx)
+        else:  # a closed form, whose nodes() is the host's own evaluation: the same here
+            with np.errstate(invalid="ignore"):
+                exact = kern.model.nodes(g[:, 0], g[:, 1], g[:, 2])
         ok = np.all(np.isfinite(exact), axis=1)
         for _ in range(8):
-            got = kern.grid_at(cg, width, idx, nodes, step, h0, (h1 - h0) / (levels - 1))
+            got = refo.grid_points(g[:, 2], px, py, nodes, step, h0, (h1 - h0) / (levels - 1))
             e = np.hypot(*(got[ok] - exact[ok]).T) if np.any(ok) else np.zeros(1)
             rep.grid_step, rep.levels = step, levels
             rep.err_max_px = float(np.max(e))
