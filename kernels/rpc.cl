@@ -1,22 +1,26 @@
 /* RPC00B evaluation per output pixel (ground -> image).
  * numpy twin: orthorect.rpc.model.Rpc.project; host wrapper: orthorect.engine.rpc.
- * coefficients: 80 doubles (line num, line den, samp num, samp den, 20 each, RPC00B order),
+ * coef4: 20 x 4 doubles, row i = term i of (line num, line den, samp num, samp den) (RPC00B
+ * order), so the four polynomials are summed at once as one double4 per term;
  * norm: 16 doubles (line_off, samp_off, lat_off, lon_off, h_off, then the five scales, then
  * the bias compensation a0 a1 a2 b0 b1 b2: line' = line + a0 + a1 line + a2 sample, ...). */
 #include "common.h"
 
-inline double rpc_poly(__constant const double *c, double x, double y, double z) {
-    return c[0] + c[1] * x + c[2] * y + c[3] * z + c[4] * x * y + c[5] * x * z + c[6] * y * z +
-           c[7] * x * x + c[8] * y * y + c[9] * z * z + c[10] * x * y * z + c[11] * x * x * x +
-           c[12] * x * y * y + c[13] * x * z * z + c[14] * x * x * y + c[15] * y * y * y +
-           c[16] * y * z * z + c[17] * x * x * z + c[18] * y * y * z + c[19] * z * z * z;
-}
-
-inline double2 rpc_project(__constant const double *c, __constant const double *nm, double lon,
-                           double lat, double h) {
+/* the 20 RPC00B monomials of normalised (x, y, z), each formed once as the twin's rpc_terms
+ * forms it (the same products in the same order), then the four polynomials as
+ * sum_i t_i (num_l, den_l, num_s, den_s)_i: 16 products and 20 double4 multiply-adds, where
+ * evaluating each polynomial's terms anew took ~180 scalar products */
+ALWAYS_INLINE double2 rpc_project(__constant const double4 *c, __constant const double *nm,
+                                  double lon, double lat, double h) {
     double x = (lon - nm[3]) / nm[8], y = (lat - nm[2]) / nm[7], z = (h - nm[4]) / nm[9];
-    double l = rpc_poly(c, x, y, z) / rpc_poly(c + 20, x, y, z) * nm[5] + nm[0];
-    double s = rpc_poly(c + 40, x, y, z) / rpc_poly(c + 60, x, y, z) * nm[6] + nm[1];
+    double xy = x * y, xz = x * z, yz = y * z, xx = x * x, yy = y * y, zz = z * z;
+    double t[20] = {1.0, x, y, z, xy, xz, yz, xx, yy, zz,
+                    xy * z, xx * x, xy * y, xz * z, xx * y, yy * y, yz * z, xx * z, yy * z,
+                    zz * z};
+    double4 acc = c[0];
+    for (int i = 1; i < 20; i++) acc += t[i] * c[i];
+    double l = acc.x / acc.y * nm[5] + nm[0];
+    double s = acc.z / acc.w * nm[6] + nm[1];
     return (double2)(l + nm[10] + nm[11] * l + nm[12] * s, s + nm[13] + nm[14] * l + nm[15] * s);
 }
 
@@ -25,7 +29,7 @@ inline double2 rpc_project(__constant const double *c, __constant const double *
  * is a closed form, so start / has_start (a first guess per pixel) are not used. */
 __kernel void ortho_rpc(__global double *out, int width, int height, __global const int *idx,
                         int n_idx, __global const double *start, int has_start, GROUND_ARGS,
-                        __constant const double *coef, __constant const double *norm) {
+                        __constant const double4 *coef, __constant const double *norm) {
     int i = get_global_id(0);
     int n = n_idx > 0 ? n_idx : width * height;
     if (i >= n) return;

@@ -24,7 +24,8 @@ class RpcDevice:
 
     def __init__(self, rpc, engine: Engine):
         self.rpc = rpc
-        coef = np.concatenate([rpc.line_num, rpc.line_den, rpc.samp_num, rpc.samp_den])
+        # 20 x 4: term i of the four polynomials side by side (rpc.cl sums them as double4)
+        coef = np.stack([rpc.line_num, rpc.line_den, rpc.samp_num, rpc.samp_den], axis=1)
         norm = np.array([rpc.line_off, rpc.samp_off, rpc.lat_off, rpc.lon_off, rpc.h_off,
                          rpc.line_scale, rpc.samp_scale, rpc.lat_scale, rpc.lon_scale,
                          rpc.h_scale, *np.asarray(rpc.bias, float).ravel()])
