@@ -87,13 +87,27 @@ class TileGeometry:
 
 
 def grid_nodes(kern: TileKernels, geo: Geodesy, row0: int, col0: int, height: int,
-               width: int, step: float, heights: np.ndarray) -> np.ndarray:
-    """Exact inverse at the grid nodes: (K, gy, gx, 2) (line, sample)."""
+               width: int, step: float, heights: np.ndarray, also=None):
+    """Exact inverse at the grid nodes: (K, gy, gx, 2) (line, sample).
+
+    ``also``: ground points ``(n, 3)`` (lon, lat, h; h NaN for none) whose exact coordinates
+    are wanted too, in the same evaluation (one launch for a model whose inverse runs on the
+    device): then returns ``(nodes, (n, 2) coordinates)``, NaN where h is."""
     gx = max(2, int(math.ceil((width - 1) / step)) + 1)
     gy = max(2, int(math.ceil((height - 1) / step)) + 1)
     jj, ii = np.meshgrid(np.arange(gx) * step, np.arange(gy) * step)
     lon, lat = geo.lonlat(row0 + ii, col0 + jj)
-    return kern.model.nodes(lon[None], lat[None], heights[:, None, None])
+    if also is None:
+        return kern.model.nodes(lon[None], lat[None], heights[:, None, None])
+    k = heights.size
+    lo = np.concatenate([np.broadcast_to(lon, (k, gy, gx)).ravel(), also[:, 0]])
+    la = np.concatenate([np.broadcast_to(lat, (k, gy, gx)).ravel(), also[:, 1]])
+    hh = np.concatenate([np.broadcast_to(heights[:, None, None], (k, gy, gx)).ravel(),
+                         also[:, 2]])
+    with np.errstate(invalid="ignore"):
+        both = kern.model.nodes(lo, la, hh)
+    m = k * gy * gx
+    return both[:m].reshape(k, gy, gx, 2), both[m:]
 
 
 def dem_range(dem: Dem, cg: CoarseGrids, bicubic: bool) -> tuple[float, float] | None:
@@ -154,23 +168,20 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
     step = float(min(64, max(height, width) - 1 or 1))
     levels = 2 if h1 - h0 < 50 else 3
 
-    def nodes_for() -> np.ndarray:
+    def nodes_for(also=None):
         hs = np.linspace(h0, h1, levels)
-        return grid_nodes(kern, geo, row0, col0, height, width, step, hs)
+        return grid_nodes(kern, geo, row0, col0, height, width, step, hs, also)
 
-    nodes = nodes_for()
     if opts.mode == "grid":
         n = min(error_sample_count(opts.error_samples, height, width), height * width)
         idx = rng.choice(height * width, size=n, replace=False).astype(np.int32)
         # the samples' ground and grid coordinates on the host (numpy twins of ortho_grid_at,
-        # tests/test_tile_host.py): no round trip to a device busy with the tile before
+        # tests/test_speed.py), their exact coordinates with the nodes' (the host's own
+        # evaluation for a closed form, one launch for the rigorous inverse): one round trip
+        # at most to a device that is busy with the tile before
         px, py = (idx % width).astype(np.float64), (idx // width).astype(np.float64)
         g = refo.geodetic_points(cg, geo.dem.grid.data, px, py, opts.dem_bicubic)
-        if kern.model.newton:  # the exact inverse iterates: on the device
-            exact = kern.exact(cg, height, width, idx=idx)
-        else:  # a closed form, whose nodes() is the host's own evaluation: the same here
-            with np.errstate(invalid="ignore"):
-                exact = kern.model.nodes(g[:, 0], g[:, 1], g[:, 2])
+        nodes, exact = nodes_for(g)
         ok = np.all(np.isfinite(exact), axis=1)
         for _ in range(8):
             got = refo.grid_points(g[:, 2], px, py, nodes, step, h0, (h1 - h0) / (levels - 1))
@@ -186,6 +197,8 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
             else:
                 step = max(4.0, step / 2)
             nodes = nodes_for()
+    else:
+        nodes = nodes_for()
     win = source_window(nodes, size[0], size[1], margin + 8)
     if win is None:
         return TileGeometry(None, None, rep)
