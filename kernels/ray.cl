@@ -23,7 +23,7 @@
 #include "common.h"
 
 /* ECEF -> geodetic (lon, lat radians, h metres): common.h's ecef_to_geodetic (Bowring's start,
- * three refinements) with the same arithmetic rearranged: sin/cos of the parametric latitude
+ * refinements: two here, see below) with the same arithmetic rearranged: sin/cos of the parametric latitude
  * from its tangent's two terms instead of atan2 + sin + cos, and cubes by multiplication
  * instead of pown. The same result to rounding (measured 4e-9 m from it and from ERFA; the
  * tests hold both to 1e-6 m of ERFA), ~6x faster on PoCL, where common.h's eight pown and
@@ -35,7 +35,10 @@ inline double3 ray_bowring(double3 p) {
     double r = sqrt(p.x * p.x + p.y * p.y);
     double by = p.z * WGS84_A, bx = r * WGS84_B; /* tan beta = by / bx */
     double ny = 0.0, nx = 0.0;                   /* tan lat = ny / nx */
-    for (int i = 0; i < 4; i++) {
+    /* two refinements: Bowring's iteration converges cubically; measured from -500 m to 12 km
+     * at all latitudes against ERFA's gd2gc: 1.3e-6 m after one, 1.4e-9 m (rounding) after
+     * two, the same after four (the previous count, 15 % more of a ray's time) */
+    for (int i = 0; i < 2; i++) {
         double k = 1.0 / sqrt(bx * bx + by * by);
         double sb = by * k, cb = bx * k;
         ny = p.z + ep2 * WGS84_B * (sb * sb * sb);
