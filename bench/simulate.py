@@ -2,9 +2,12 @@
 
 Each row runs ``orthorect simulate`` as its own process (rendered scenes: texture, DEM ray
 casting through the max-height pyramid kernel, GCPs, the files written), best of ``--repeat``;
-the peak RSS is the child's own VmHWM (``orthorect.benchmark.timed``). ``--stages`` adds one
-in-process run per size timed by the simulator's progress stages (terrain + dem.tif; texture +
-texture.tif; rendering + image.tif; GCPs + the JSON files).
+the peak RSS is the child's own VmHWM (``orthorect.benchmark.timed``), ``cpu_s`` the child's
+user + system seconds of that best run (on a shared machine the wall time follows the load,
+the CPU time much less). ``--stages`` adds one in-process run per size timed by the
+simulator's progress stages (terrain + dem.tif; rendering: the rays, the texture tiles they
+fall on made and written, image.tif; texture: the tiles no ray fell on; GCPs + the JSON
+files).
 
     python bench/simulate.py --sizes 1000 2000 4000 --repeat 2 --out bench/results/simulate.json
 """
@@ -13,7 +16,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
+import resource
 import shutil
 import sys
 import tempfile
@@ -61,16 +66,22 @@ def main() -> None:
     try:
         for terrain in args.terrain:
             for n in args.sizes:
-                best, peak = float("inf"), 0.0
+                best, peak, cpu = float("inf"), 0.0, 0.0
                 for _ in range(args.repeat):
                     out = work / f"{terrain}-{n}"
                     shutil.rmtree(out, ignore_errors=True)
+                    before = resource.getrusage(resource.RUSAGE_CHILDREN)
                     sec, rss = timed([exe, "simulate", str(out), "--lines", str(n),
                                       "--samples", str(n), "--seed", "1",
                                       "--terrain", terrain])
+                    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                    if sec < best:
+                        cpu = (after.ru_utime - before.ru_utime
+                               + after.ru_stime - before.ru_stime)
                     best, peak = min(best, sec), max(peak, rss)
                 row = {"size": n, "terrain": terrain, "seconds": round(best, 2),
-                       "mpx_per_s": round(n * n / best / 1e6, 3), "peak_rss_mb": round(peak)}
+                       "mpx_per_s": round(n * n / best / 1e6, 3), "cpu_s": round(cpu, 2),
+                       "peak_rss_mb": round(peak), "load": round(os.getloadavg()[0], 2)}
                 if args.stages:
                     out = work / f"stages-{terrain}-{n}"
                     row["stages_s"] = stages(n, terrain, out)
@@ -79,10 +90,11 @@ def main() -> None:
                 print(json.dumps(row), flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    print("\n| scene | terrain | seconds | Mpx/s | peak RSS MB |\n|---|---|---:|---:|---:|")
+    print("\n| scene | terrain | seconds | Mpx/s | CPU s | peak RSS MB |\n"
+          "|---|---|---:|---:|---:|---:|")
     for r in rows:
         print(f"| {r['size']}² | {r['terrain']} | {r['seconds']} | {r['mpx_per_s']} | "
-              f"{r['peak_rss_mb']} |")
+              f"{r['cpu_s']} | {r['peak_rss_mb']} |")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"machine": platform.processor() or platform.machine(),

@@ -66,13 +66,17 @@ inline double ray_small_atan2(double y, double x) {
     return t * (1.0 - t2 * (1.0 / 3.0 - t2 * (0.2 - t2 * (1.0 / 7.0))));
 }
 
-/* ray_ecef_to_geodetic of p near a point q whose conversion is g (lon, lat) with Bowring
- * terms bq = ray_bowring(q): lon and lat as g's plus the small angles between them */
-inline double3 ray_geodetic_near(double3 p, double3 q, double3 bq, double3 g) {
-    double3 b = ray_bowring(p);
+/* ray_ecef_to_geodetic of p, whose Bowring terms are b = ray_bowring(p), near a point q whose
+ * conversion is g (lon, lat) with Bowring terms bq: lon and lat as g's plus the small angles
+ * between them (only the directions of (q.x, q.y) and (bq.x, bq.y) count) */
+inline double3 ray_geodetic_from(double3 p, double3 b, double3 q, double3 bq, double3 g) {
     double dlon = ray_small_atan2(q.x * p.y - q.y * p.x, q.x * p.x + q.y * p.y);
     double dlat = ray_small_atan2(b.y * bq.x - b.x * bq.y, b.x * bq.x + b.y * bq.y);
     return (double3)(g.x + dlon, g.y + dlat, b.z);
+}
+
+inline double3 ray_geodetic_near(double3 p, double3 q, double3 bq, double3 g) {
+    return ray_geodetic_from(p, ray_bowring(p), q, bq, g);
 }
 
 /* unit ellipsoid normal at geodetic lon, lat (radians) */
@@ -263,17 +267,20 @@ inline double3 ray_intersect_pyramid(double3 s, double3 v, __global const float 
                                      int cols, double lon0, double dlon, double lat0,
                                      double dlat, double h_min, double h_max,
                                      __global const float *dmax, __global const float *pyr,
-                                     __constant int *lv, int levels, double3 *geo, int *ok) {
+                                     __constant int *lv, int levels, double3 ref_q,
+                                     double3 ref_b, double3 ref_g, double3 *geo, int *ok) {
     const double3 miss = (double3)(NAN, NAN, NAN);
     *ok = 0;
     double m_top = ray_ellipsoid_scale(s, v, h_max + 2.0);
     double m_bot = ray_ellipsoid_scale(s, v, h_min - 2.0);
     const double span = m_bot - m_top;
     if (!(span > 0.0 && span < 20000.0)) return miss;
-    /* the middle point converted in full, the ends (and the hit) as angles from it */
+    /* the middle point as angles from the DEM's centre (ref_*: its direction (cos, sin) of
+     * lon and of lat, and lon, lat; no atan2: 10 % of a ray's time, measured), the ends (and
+     * the hit) as angles from the middle point */
     const double3 pm = s + (m_top + 0.5 * span) * v;
     const double3 bm = ray_bowring(pm);
-    const double3 gm = (double3)(atan2(pm.y, pm.x), atan2(bm.y, bm.x), bm.z);
+    const double3 gm = ray_geodetic_from(pm, bm, ref_q, ref_b, ref_g);
     double3 ga = ray_geodetic_near(s + m_top * v, pm, bm, gm);
     double3 gb = ray_geodetic_near(s + m_bot * v, pm, bm, gm);
     if (!(ga.z > h_max + 0.5 && gb.z < h_min - 0.5)) return miss;
@@ -398,13 +405,18 @@ inline double3 ray_intersect_pyramid(double3 s, double3 v, __global const float 
 /* image points (n x 2: line, sample) -> ECEF (n x 3) on the DEM, or (lon, lat degrees, h)
  * when out_geodetic; NaN where the ray misses. method 0: the safe march; 1: the pyramid march
  * (dmax, pyr, lv, levels as above), the safe march for the rays it leaves; 2: the pyramid
- * march alone, NaN for the rays it leaves (the tests count them). */
+ * march alone, NaN for the rays it leaves (the tests count them). ref_*: a point near the
+ * rays (the host gives the DEM window's centre): lon, lat (radians), their cos and sin (any
+ * point gives the same values to rounding: the small-angle series falls back to atan2 beyond
+ * 1e-2 rad). */
 __kernel void ray_dem(__global const double *pts, __global double *out, int n, TABLE_ARGS,
                       __global const float *dem, int rows, int cols, double lon0, double dlon,
                       double lat0, double dlat, double h_min, double h_max, double max_slope,
                       double cell_m, double hit_tol, double min_step, int march_max_iter,
                       int method, __global const float *dmax, __global const float *pyr,
-                      __constant int *lv, int levels, int out_geodetic) {
+                      __constant int *lv, int levels, int out_geodetic, double ref_lon,
+                      double ref_lat, double ref_clon, double ref_slon, double ref_clat,
+                      double ref_slat) {
     int i = get_global_id(0);
     if (i >= n) return;
     TABLE_SETUP
@@ -424,7 +436,9 @@ __kernel void ray_dem(__global const double *pts, __global double *out, int n, T
         double3 g = (double3)(NAN, NAN, NAN);
         if (method >= 1)
             p = ray_intersect_pyramid(s, v, RAY_DEM_WINDOW, h_min, h_max, dmax, pyr, lv, levels,
-                                      &g, &ok);
+                                      (double3)(ref_clon, ref_slon, 0.0),
+                                      (double3)(ref_clat, ref_slat, 0.0),
+                                      (double3)(ref_lon, ref_lat, 0.0), &g, &ok);
         if (!ok && method < 2) {
             p = ray_intersect(s, v, RAY_DEM_WINDOW, h_min, h_max, max_slope, cell_m, hit_tol,
                               min_step, march_max_iter);

@@ -45,6 +45,14 @@ class DeviceDem:
     cell_m: float
     pyramid: tuple | None = None  # (dmax, pyramid levels, level table, level count) buffers
 
+    def ref_args(self) -> list:
+        """The ray kernel's reference point: the window's centre, lon, lat in radians, their
+        cosines and sines (ray_dem's ref_*: the rays' middle points as small angles from it)."""
+        lon = np.radians(self.lon0 + 0.5 * self.cols * self.dlon)
+        lat = np.radians(self.lat0 + 0.5 * self.rows * self.dlat)
+        return [np.float64(x) for x in (lon, lat, np.cos(lon), np.sin(lon), np.cos(lat),
+                                        np.sin(lat))]
+
     def args(self) -> list:
         return [self.buffer, np.int32(self.rows), np.int32(self.cols), np.float64(self.lon0),
                 np.float64(self.dlon), np.float64(self.lat0), np.float64(self.dlat),
@@ -183,6 +191,16 @@ def intersect_dem_device(tables: DeviceTables, line, sample, dem: Dem, tol: floa
     :func:`orthorect.model.locate.intersect_rays`. ``method``: ``"pyramid"`` (the max-height
     pyramid march, Tevs et al. 2008, no step size) or ``"march"`` (the safe march); see ray.cl.
     """
+    return intersect_dem_device_start(tables, line, sample, dem, tol, min_step, max_iter,
+                                      method, geodetic)()
+
+
+def intersect_dem_device_start(tables: DeviceTables, line, sample, dem: Dem, tol: float = 1e-4,
+                               min_step: float = 0.01, max_iter: int = 20000,
+                               method: str = "pyramid", geodetic: bool = False):
+    """:func:`intersect_dem_device` started on the device, not waited for: returns a function
+    that waits and returns its array (the host works meanwhile: the simulator's renderer
+    samples the previous block's texture while the next block's rays run)."""
     import pyopencl as cl
 
     line, sample = np.broadcast_arrays(np.asarray(line, np.float64),
@@ -192,7 +210,7 @@ def intersect_dem_device(tables: DeviceTables, line, sample, dem: Dem, tol: floa
     n = pts.shape[0]
     out = np.empty((n, 3))
     if n == 0:
-        return out.reshape(shape + (3,))
+        return lambda: out.reshape(shape + (3,))
     if method not in METHODS:
         raise ValueError(f"unknown ray method {method!r} (known: {', '.join(METHODS)})")
     dd = upload_dem(tables, dem)
@@ -211,9 +229,19 @@ def intersect_dem_device(tables: DeviceTables, line, sample, dem: Dem, tol: floa
     _kernel(eng, "ray_dem")(eng.queue, _global_size(n), None, b_in, b_out, np.int32(n),
                         *tables.args(), *dd.args(), np.float64(tol), np.float64(min_step),
                         np.int32(max_iter), np.int32(METHODS.index(method) if use else 0),
-                        b_d, b_pyr, b_lv, np.int32(levels), np.int32(1 if geodetic else 0))
-    cl.enqueue_copy(eng.queue, out, b_out)
-    return out.reshape(shape + (3,))
+                        b_d, b_pyr, b_lv, np.int32(levels), np.int32(1 if geodetic else 0),
+                        *dd.ref_args())
+    done = cl.enqueue_copy(eng.queue, out, b_out, is_blocking=False)
+    eng.queue.flush()
+
+    def result() -> np.ndarray:
+        done.wait()
+        keep.clear()  # the buffers lived until here
+        return out.reshape(shape + (3,))
+
+    keep = [b_in, b_out]
+
+    return result
 
 
 def ecef_to_geodetic_device(engine, xyz: np.ndarray, common: bool = False) -> np.ndarray:

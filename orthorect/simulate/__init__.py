@@ -190,7 +190,8 @@ def render(model: SensorModel, dem: Dem, tex, progress=None,
     Returns the uint16 image (the texture value rounded; 0 where the ray misses the DEM or the
     texture) and the number of those holes. The rays go through the ray kernel's max-height
     pyramid march (kernels/ray.cl, on the line + detector tables of ``model``), by blocks of
-    ``chunk_pixels``: memory is the image plus one block. Its agreement with the direct numpy
+    ``chunk_pixels``: memory is the image plus two blocks (the next block's rays run on the
+    device while the host samples the texture of this one). Its agreement with the direct numpy
     model (:func:`~orthorect.model.locate.intersect_dem`, independent of the engine's tables)
     is measured in tests/test_ray.py on sampled pixels (~4e-5 m, the reference's bisection
     tolerance). A DEM the kernel does not take (projected: ``--dem-crs utm``) is rendered with
@@ -202,22 +203,31 @@ def render(model: SensorModel, dem: Dem, tex, progress=None,
     rows = max(1, chunk_pixels // model.samples)
     if dem.grid.crs.is_geographic:
         from ..engine.inverse import DeviceTables
-        from ..engine.ray import intersect_dem_device
+        from ..engine.ray import intersect_dem_device_start
         from ..model.tables import TableModel
 
         dev = DeviceTables.upload(TableModel(model))
 
-        def lonlat(lg, sg):
-            g = intersect_dem_device(dev, lg, sg, dem, geodetic=True)
-            return g[..., 0], g[..., 1]
+        def start(lg, sg):
+            wait = intersect_dem_device_start(dev, lg, sg, dem, geodetic=True)
+            return lambda: wait()[..., :2]
     else:
-        def lonlat(lg, sg):
+        def start(lg, sg):
             lon, lat, _ = ecef_to_geodetic(intersect_dem(model, lg, sg, dem))
-            return lon, lat
-    for l0 in range(0, model.lines, rows):
+            return lambda: np.stack([lon, lat], axis=-1)
+
+    def block(l0):
         ll = np.arange(l0, min(l0 + rows, model.lines), dtype=np.float64)
-        lg, sg = np.meshgrid(ll, ss, indexing="ij")
-        v = tex.sample(*lonlat(lg, sg))
+        return start(*np.meshgrid(ll, ss, indexing="ij"))
+
+    starts = list(range(0, model.lines, rows))
+    pending = block(0)
+    for k, l0 in enumerate(starts):
+        ll = np.arange(l0, min(l0 + rows, model.lines))
+        hits = pending()
+        pending = block(starts[k + 1]) if k + 1 < len(starts) else None
+        v = tex.sample(hits[..., 0], hits[..., 1])
+        del hits
         bad = ~np.isfinite(v)
         holes += int(bad.sum())
         v[bad] = 0.0
