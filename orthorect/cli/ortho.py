@@ -119,9 +119,11 @@ def ortho(image, model, rpc, dem, height, geoid, out, image_offset, occlusion, o
                  "--stac": stac, "--quicklook": quicklook},
                 {"IMAGE": image, "--model": model, "--rpc": None if rpc == "@image" else rpc,
                  "--dem": dem, "--geoid": geoid, "--refine-report": refine_report}, overwrite)
+    from ..engine.device import prefetch_engine
     from ..io.image import read_image_info
     from ..open_model import model_for_image
 
+    prefetch_engine(opts.device)  # the OpenCL context and program, while the inputs are read
     geomodel = open_model(model=model, rpc=rpc, image=image)
     info = read_image_info(image)  # once: the crop's offset and size, --height, the bands
     geomodel = model_for_image(geomodel, image, from_image=rpc == "@image",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import os
+import threading
 from dataclasses import dataclass
 from importlib import resources
 
@@ -141,8 +142,33 @@ def program_source() -> str:
 
 
 def get_engine(spec: str | None = None) -> Engine:
-    """The engine for a device spec, built once per process (programs are cached)."""
-    return _engine(spec or os.environ.get("ORTHORECT_DEVICE") or None)
+    """The engine for a device spec, built once per process (programs are cached); waits for
+    one that :func:`prefetch_engine` is building."""
+    key = spec or os.environ.get("ORTHORECT_DEVICE") or None
+    with _PREFETCH_LOCK:
+        fut = _PREFETCH.get(key)
+    if fut is not None:
+        return fut.result()  # (its DeviceError, if any, raised here)
+    return _engine(key)
+
+
+_PREFETCH: dict = {}
+_PREFETCH_LOCK = threading.Lock()
+
+
+def prefetch_engine(spec: str | None = None) -> None:
+    """Start building the engine of ``spec`` in a thread while the caller reads its inputs (the
+    context, the program from PoCL's cache: ~0.08 s of a job's serial start-up); the next
+    :func:`get_engine` of that spec waits for it."""
+    import concurrent.futures as cf
+
+    key = spec or os.environ.get("ORTHORECT_DEVICE") or None
+    with _PREFETCH_LOCK:
+        if key in _PREFETCH:
+            return
+        pool = cf.ThreadPoolExecutor(1, thread_name_prefix="orthorect-engine")
+        _PREFETCH[key] = pool.submit(_engine, key)
+        pool.shutdown(wait=False)  # the thread ends with its one task
 
 
 @functools.lru_cache(maxsize=4)

@@ -12,14 +12,16 @@ from .grids import CoarseGrids
 
 
 def coarse_bilinear(g: np.ndarray, step: float, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-    """Bilinear interpolation of a coarse grid (node (i, j) at pixel (j·step, i·step))."""
-    rows, cols = g.shape
+    """Bilinear interpolation of a coarse grid (node (i, j) at pixel (j·step, i·step)); ``g``
+    may hold several grids on its leading axes (``(..., rows, cols)``: ``(...,) + px.shape``
+    out, the same values as one at a time)."""
+    rows, cols = g.shape[-2:]
     fx, fy = px / step, py / step
     ix = np.clip(np.floor(fx).astype(int), 0, cols - 2)
     iy = np.clip(np.floor(fy).astype(int), 0, rows - 2)
     ax, ay = fx - ix, fy - iy
-    return ((g[iy, ix] * (1 - ax) + g[iy, ix + 1] * ax) * (1 - ay)
-            + (g[iy + 1, ix] * (1 - ax) + g[iy + 1, ix + 1] * ax) * ay)
+    return ((g[..., iy, ix] * (1 - ax) + g[..., iy, ix + 1] * ax) * (1 - ay)
+            + (g[..., iy + 1, ix] * (1 - ax) + g[..., iy + 1, ix + 1] * ax) * ay)
 
 
 def keys(x: np.ndarray, a: float = -0.5) -> np.ndarray:
@@ -85,11 +87,8 @@ def geodetic_points(cg: CoarseGrids, dem: np.ndarray, px: np.ndarray, py: np.nda
                     bicubic: bool = False) -> np.ndarray:
     """Twin of ``pixel_geodetic`` (ground.cl) at tile pixels (px, py): lon, lat, h, shape
     ``px.shape + (3,)``; h NaN where the DEM has no value."""
-    lon = coarse_bilinear(cg.lon, cg.step, px, py)
-    lat = coarse_bilinear(cg.lat, cg.step, px, py)
-    r = coarse_bilinear(cg.drow, cg.step, px, py)
-    c = coarse_bilinear(cg.dcol, cg.step, px, py)
-    n = coarse_bilinear(cg.geoid, cg.step, px, py)
+    lon, lat, r, c, n = coarse_bilinear(np.stack([cg.lon, cg.lat, cg.drow, cg.dcol, cg.geoid]),
+                                        cg.step, px, py)  # (the five at once)
     h = dem_sample_points(dem, r, c, bicubic) + n
     return np.stack([lon, lat, h], axis=-1)
 
@@ -143,12 +142,13 @@ def grid_points(h: np.ndarray, px: np.ndarray, py: np.ndarray, nodes: np.ndarray
     k = nodes.shape[0]
     t = (h - h0) / dh if k > 1 else np.zeros_like(h)
     out = np.zeros(h.shape + (2,))
+    at = coarse_bilinear(np.moveaxis(nodes, -1, 1), gstep, px, py)  # (K, 2) + h.shape
     for lev in range(k):
         w = np.ones_like(t)
         for m in range(k):
             if m != lev:
                 w = w * (t - m) / (lev - m)
         for c in range(2):
-            out[..., c] += w * coarse_bilinear(nodes[lev, ..., c], gstep, px, py)
+            out[..., c] += w * at[lev, c]
     out[~np.isfinite(h)] = np.nan
     return out

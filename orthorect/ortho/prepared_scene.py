@@ -13,7 +13,7 @@ import threading
 import numpy as np
 
 from ..dem import Dem
-from ..engine.device import get_engine
+from ..engine.device import get_engine, prefetch_engine
 from ..engine.fused import fused_supported
 from ..engine.grids import Geodesy, coarse_grids
 from ..engine.models import device_model
@@ -48,6 +48,7 @@ class PreparedScene:
         """``info``: the image's :class:`~orthorect.io.image.ImageInfo` when the caller has
         read it (the command line, a batch job); read here otherwise."""
         opts.validate()  # every option's rule (ortho/options.py), before any work
+        prefetch_engine(opts.device)  # built while the DEM and the image are read
         self.opts = opts
         d = self.dem = dem if isinstance(dem, Dem) else Dem.open(dem, geoid)
         src = self.info = info if info is not None else read_image_info(image)
@@ -64,8 +65,8 @@ class PreparedScene:
                              "LINE SAMPLE)")
         d, dem_meta = prepare_surface(model, d, opts.dem_fill)
         self.dem = d
-        eng = self.eng = get_engine(opts.device)
         grid = self.grid = plan_output(model, d, opts)
+        eng = self.eng = get_engine(opts.device)
         self.kern = TileKernels(device_model(model, eng), d.grid.data,
                                 bicubic=opts.dem_bicubic, engine=eng)
         nodata = opts.nodata
