@@ -1,36 +1,13 @@
 /* Orthorectification coordinates of a tile: for every output pixel the source (line, sample).
  *
  * ortho_exact: ground point of the pixel (ground.cl) then the exact inverse (inverse.cl's
- *              inverse_newton_fast).
+ *              inverse_newton_fast), from the 3-D grid below (at the end of this file).
  * ortho_grid:  the exact inverse sampled on a 3-D grid (tile x, tile y, K heights spanning the
  *              tile's DEM range), interpolated per pixel: bilinear in x, y and Lagrange through
  *              the K levels at the pixel's own DEM height.
  * numpy twins: orthorect.engine.reference_ortho.ortho_exact / ortho_grid; host wrapper:
  * orthorect.engine.tile.TileKernels. */
 #include "common.h"
-
-/* all pixels of the tile, or only those listed in idx (n_idx > 0); Newton starts from
- * start[2 * pix] (e.g. the grid's coordinates) when has_start, else from the affine guess */
-__kernel void ortho_exact(__global double *out, int width, int height,
-                          __global const int *idx, int n_idx, __global const double *start,
-                          int has_start, GROUND_ARGS, TABLE_ARGS) {
-    int i = get_global_id(0);
-    int n = n_idx > 0 ? n_idx : width * height;
-    if (i >= n) return;
-    int pix = n_idx > 0 ? idx[i] : i;
-    GROUND_SETUP
-    TABLE_SETUP
-    double2 xy = tile_xy(pix, width);
-    double3 g = pixel_geodetic(&gg, xy.x, xy.y);
-    double2 ls = (double2)(NAN, NAN);
-    if (IS_FINITE(g.z)) {
-        double3 p = geodetic_to_ecef_arith(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
-        double l0 = has_start ? start[2 * pix] : NAN, s0 = has_start ? start[2 * pix + 1] : NAN;
-        ls = inverse_fast_from(&lt, &dt, guess, p, l0, s0, tol, max_iter, limit);
-    }
-    out[2 * i] = ls.x;
-    out[2 * i + 1] = ls.y;
-}
 
 /* Lagrange weights at t of K = 1..5 equally spaced levels 0..K-1 (the grid refines up to 5),
  * written out: no division, no loop with a test per term, no switch (a switch, or a loop whose
@@ -171,6 +148,49 @@ __kernel void ortho_grid_at(__global double *out, int width, __global const int 
     double3 g = pixel_geodetic(&gg, px, py);
     double2 ls = (double2)(NAN, NAN);
     if (IS_FINITE(g.z)) ls = grid_coords(grid, gx, gy, levels, gstep, h0, dh, px, py, g.z);
+    out[2 * i] = ls.x;
+    out[2 * i + 1] = ls.y;
+}
+
+/* ortho_exact: all pixels of the tile, or only those listed in idx (n_idx > 0). Newton
+ * (inverse_newton_fast, inverse.cl) starts from
+ *   has_start = 2: the 3-D grid of GRID_ARGS at the pixel's own height, interpolated here
+ *                  through its K levels only (the grid's coordinates in the same pass: no
+ *                  coordinate image written and read back, the height computed once);
+ *   has_start = 1: start[2 * pix] (a first guess per pixel);
+ *   else, or where the start is not finite: the scene's affine guess. */
+__kernel void ortho_exact(__global double *restrict out, int width, int height,
+                          __global const int *idx, int n_idx, __global const double *start,
+                          int has_start, GROUND_ARGS, GRID_ARGS, TABLE_ARGS) {
+    int i = get_global_id(0);
+    int n = n_idx > 0 ? n_idx : width * height;
+    if (i >= n) return;
+    int pix = n_idx > 0 ? idx[i] : i;
+    GROUND_SETUP
+    TABLE_SETUP
+    double2 xy = tile_xy(pix, width);
+    double3 g = pixel_geodetic(&gg, xy.x, xy.y);
+    double2 ls = (double2)(NAN, NAN);
+    if (IS_FINITE(g.z)) {
+        double3 p = geodetic_to_ecef_arith(g.x * DEG2RAD, g.y * DEG2RAD, g.z);
+        double l0 = NAN, s0 = NAN;
+        if (has_start == 2) { /* grid_coords' sum, over the K levels only */
+            double wxy[4], w[5];
+            int cell = grid_cell(gx, gy, gstep, xy.x, xy.y, wxy);
+            lagrange_weights(levels, levels > 1 ? (g.z - h0) * (1.0 / dh) : 0.0, w);
+            l0 = s0 = 0.0;
+            for (int k = 0; k < levels; k++) {
+                __global const double *q = grid + 2 * (k * gy * gx + cell);
+                __global const double *q1 = q + 2 * gx;
+                l0 += w[k] * (wxy[0] * q[0] + wxy[1] * q[2] + wxy[2] * q1[0] + wxy[3] * q1[2]);
+                s0 += w[k] * (wxy[0] * q[1] + wxy[1] * q[3] + wxy[2] * q1[1] + wxy[3] * q1[3]);
+            }
+        } else if (has_start == 1) {
+            l0 = start[2 * pix];
+            s0 = start[2 * pix + 1];
+        }
+        ls = inverse_fast_from(&lt, &dt, guess, p, l0, s0, tol, max_iter, limit);
+    }
     out[2 * i] = ls.x;
     out[2 * i + 1] = ls.y;
 }

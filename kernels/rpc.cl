@@ -26,10 +26,11 @@ ALWAYS_INLINE double2 rpc_project(__constant const double4 *c, __constant const 
 
 /* every pixel of a tile (or those in idx when n_idx > 0): ground point -> RPC image point.
  * The same arguments as ortho_exact (grid3d.cl) so that the pipeline launches either; the RPC
- * is a closed form, so start / has_start (a first guess per pixel) are not used. */
-__kernel void ortho_rpc(__global double *out, int width, int height, __global const int *idx,
-                        int n_idx, __global const double *start, int has_start, GROUND_ARGS,
-                        __constant const double4 *coef, __constant const double *norm) {
+ * is a closed form, so start / has_start and the grid (a first guess per pixel) are not used. */
+__kernel void ortho_rpc(__global double *restrict out, int width, int height,
+                        __global const int *idx, int n_idx, __global const double *start,
+                        int has_start, GROUND_ARGS, GRID_ARGS, __constant const double4 *coef,
+                        __constant const double *norm) {
     int i = get_global_id(0);
     int n = n_idx > 0 ? n_idx : width * height;
     if (i >= n) return;

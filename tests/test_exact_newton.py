@@ -71,3 +71,38 @@ def test_fast_newton_lands_on_the_twins_root(kind):
     start[::2] = np.nan
     g = inverse_points(dev, p, EXACT_STEP_TOL, start=start, fast=True)
     assert np.max(np.abs(g - root)) < 2e-8
+
+
+def test_exact_kernel_from_the_grid_inside(simulated):
+    """ortho_exact with the tile's 3-D grid interpolated in the kernel (what exact mode runs)
+    gives what it gives from the grid's coordinate image, and its numpy twin's root."""
+    from orthorect.dem import Dem
+    from orthorect.engine import reference_ortho as ref
+    from orthorect.engine.grids import Geodesy, coarse_grids
+    from orthorect.engine.inverse import RigorousDevice
+    from orthorect.engine.tile import TileKernels
+    from orthorect.model.tables import Tables, detector_table, line_table
+    from orthorect.ortho import OrthoOptions, plan_output
+    from orthorect.ortho.tiles import grid_nodes
+    from orthorect.scene import load
+
+    out = simulated("zy3-fore", seed=3, lines=160, samples=140)
+    sm = SensorModel(load(out / "truth.json"))
+    dem = Dem.open(out / "dem.tif")
+    tm = TableModel(sm, Tables(line_table(sm, margin=64), detector_table(sm)))
+    geo = Geodesy(plan_output(sm, dem, OrthoOptions()), dem)
+    h, w = 72, 90
+    cg = coarse_grids(geo, 20, 10, h, w)
+    k = TileKernels(RigorousDevice(DeviceTables.upload(tm)), dem.grid.data)
+    for levels in (2, 3):
+        hs = np.linspace(float(np.nanmin(dem.grid.data)) - 1,
+                         float(np.nanmax(dem.grid.data)) + 1, levels)
+        nodes = grid_nodes(k, geo, 20, 10, h, w, 32.0, hs)
+        start = k.grid_buffer(cg, h, w, nodes, 32.0, hs[0], hs[1] - hs[0])
+        a = k.exact(cg, h, w, start=start)
+        b = k.exact(cg, h, w, grid=(nodes, 32.0, hs[0], hs[1] - hs[0]))
+        assert np.mean(np.isfinite(b[..., 0])) > 0.9
+        np.testing.assert_array_equal(a, b)
+    twin = ref.ortho_exact(tm, cg, dem.grid.data, h, w)
+    assert np.nanmax(np.abs(b - twin)) < 1e-6
+    np.testing.assert_array_equal(np.isnan(b), np.isnan(twin))

@@ -2,9 +2,10 @@
 
 A twin offers ``nodes(lon, lat, h)`` (exact image coordinates of ground points, on the host's
 side of the pipeline: the grid nodes), ``exact_kernel`` and ``args()`` (the kernel that gives
-every pixel's exact coordinates, launched with the ground arguments of grid3d.cl then these),
-and ``newton`` (whether that kernel wants a first guess per pixel). The pipeline never asks a
-model's kind: it looks the twin up here by :attr:`GeoModel.kind
+every pixel's exact coordinates, launched with ortho_exact's arguments of grid3d.cl: the
+first guesses, the ground and the 3-D grid, then these), and ``newton`` (whether that kernel
+wants a first guess per pixel: from the tile's grid, interpolated in the kernel). The
+pipeline never asks a model's kind: it looks the twin up here by :attr:`GeoModel.kind
 <orthorect.geomodel.GeoModel.kind>`, so a new kind registers its twin and nothing else changes.
 """
 

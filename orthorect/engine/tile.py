@@ -71,28 +71,32 @@ class TileKernels:
         return buf, read_back(self.eng, buf, (height, width))
 
     def exact_buffer(self, cg, height: int, width: int, idx: np.ndarray | None = None,
-                     start=None):
+                     start=None, grid: tuple | None = None):
         """Exact (line, sample) of every tile pixel (or of the flat pixel indices ``idx``)
         through the model's device twin, left on the device (n x 2 doubles).
 
-        ``start``: a device buffer of first guesses per pixel (n x 2), e.g. the grid's result
-        (used by twins that iterate, ignored by closed forms).
+        First guesses (used by twins that iterate, ignored by closed forms): ``grid``, the
+        tile's 3-D grid ``(nodes, gstep, h0, dh)`` as :meth:`grid_args` takes it, interpolated
+        in the exact kernel itself; or ``start``, a device buffer of them per pixel (n x 2).
         """
         n = height * width if idx is None else idx.size
         buf = work_buffer(self.eng, n * 16)
         ib = self._buf(np.zeros(1) if idx is None else idx, dtype=np.int32)
         sb = start if start is not None else self._buf(np.zeros(2))
+        has = 2 if grid is not None else int(start is not None)
+        ga = self.grid_args(*(grid or (np.zeros((1, 2, 2, 2)), 1.0, 0.0, 1.0)))
         launch(self.eng, self.model.exact_kernel, n, buf, np.int32(width), np.int32(height),
-               ib, np.int32(0 if idx is None else n), sb, np.int32(start is not None),
-               *self.ground_args(cg), *self.model.args())
+               ib, np.int32(0 if idx is None else n), sb, np.int32(has),
+               *self.ground_args(cg), *ga, *self.model.args())
         return buf
 
     def exact(self, cg, height: int, width: int, idx: np.ndarray | None = None,
-              start=None) -> np.ndarray:
+              start=None, grid: tuple | None = None) -> np.ndarray:
         """:meth:`exact_buffer` on the host: ``(n, 2)`` for ``idx``, else
         ``(height, width, 2)``."""
         n = height * width if idx is None else idx.size
-        out = read_back(self.eng, self.exact_buffer(cg, height, width, idx, start), (n, 2))
+        out = read_back(self.eng, self.exact_buffer(cg, height, width, idx, start, grid),
+                        (n, 2))
         return out if idx is not None else out.reshape(height, width, 2)
 
     def grid_at(self, cg, width: int, idx: np.ndarray, nodes: np.ndarray, gstep: float,

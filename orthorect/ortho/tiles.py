@@ -205,8 +205,9 @@ def tile_geometry(kern: TileKernels, geo: Geodesy, cg: CoarseGrids,
     if opts.mode == "exact" and not kern.model.newton:
         return TileGeometry(kern.exact_buffer(cg, height, width), win, rep)
     grid = TileGrid(kern, cg, height, width, nodes, step, h0, (h1 - h0) / (levels - 1))
-    if opts.mode == "exact":
-        return TileGeometry(kern.exact_buffer(cg, height, width, start=grid.coords()), win, rep)
+    if opts.mode == "exact":  # Newton from the grid, interpolated in the exact kernel
+        return TileGeometry(kern.exact_buffer(cg, height, width, grid=(
+            nodes, step, h0, grid.dh)), win, rep)
     return TileGeometry(None, win, rep, grid)
 
 
