@@ -8,14 +8,16 @@ buildings, band-limited like the optics, values 0..1023):
 * fields and detail: fractional Brownian motion as a sum of octaves of value noise (hashed
   lattice values, uniform in [-1, 1), smoothed by the cubic B-spline: Lewis, "Algorithms for
   solid noise synthesis", SIGGRAPH 1989; Ebert et al., "Texturing and Modeling", ch. 2),
-  lattice spacings S = 4 .. 4096 texture pixels. An fBm of power f^-beta holds, per octave of
+  lattice spacings S = 2 .. 4096 texture pixels. An fBm of power f^-beta holds, per octave of
   frequency, a variance proportional to f^(2 - beta): equal octaves for the fields (beta 2),
   octaves with variance ~ 1/S for the detail (beta 1); one noise per octave carries both (the
   sum of two independent fields of one band is one field of the summed variance). Each octave
   is weighted by the optics' MTF at its frequency PEAK / S (Gaussian PSF, sigma 0.6 GSD = 1.2
-  texture pixels at GSD/2: exp(-2 pi^2 sigma^2 f^2)); S = 2 (0.4 cycles/pixel, MTF ~1e-2)
-  is left out. Measured against the old texture (1024^2, seed 1, 2000^2 scene): per octave
-  of frequency from 1/512 to 0.35 cycles/pixel the new amplitude is 0.9-1.2 of the old.
+  texture pixels at GSD/2: exp(-2 pi^2 sigma^2 f^2); a B-spline octave's power lies below
+  ~0.3 / S, PEAK fitted). Measured against the old texture (a 1024^2 window of the 2000^2
+  scene of seed 1, three seeds of the new): per octave of frequency from 1/512 to 0.5
+  cycles/pixel the new amplitude is 0.87-1.13 of the old (without S = 2, and PEAK 0.8: 0.2-0.5
+  of it above 1/8 cycles/pixel, the demo's PSNR 54 dB instead of 47).
 * roads: six straight bands 4 pixels wide (850); buildings: rectangles 4..22 pixels a side
   (120 or 900), at most one per 32-pixel cell (probability 1024 / 20000: one per 20000 pixels
   as before), each drawn over what is below it with the exact Gaussian blur of its box (a box
@@ -47,13 +49,13 @@ import numpy as np
 
 TILE = 256  # texture pixels a side of a tile (= texture.tif's blocks)
 SIGMA = 1.2  # the optics' PSF in texture pixels: 0.6 GSD at GSD / 2
-SPACINGS = tuple(2 ** k for k in range(2, 13))  # octaves' lattice spacings, pixels
+SPACINGS = tuple(2 ** k for k in range(1, 13))  # octaves' lattice spacings, pixels
 FIELDS, DETAIL, MEAN = 140.0, 40.0, 480.0  # DN: fields' and detail's std, the mean
 ROAD_DN, ROAD_HALF, N_ROADS = 850.0, 2.0, 6
 BUILDING_DN = (120.0, 900.0)
 CELL = 32  # pixels a side of a building cell
 BUILDING_P16 = int(round(CELL * CELL / 20000 * 65536))  # P(building in a cell) * 2^16
-PEAK = 0.8  # an octave's frequency, cycles per lattice spacing (fitted to the old spectrum)
+PEAK = 0.33  # an octave's frequency, cycles per lattice spacing (fitted to the old spectrum)
 REACH = 6.0 * SIGMA  # the blur drawn beyond a box's edge (Phi(-6) = 1e-9)
 
 
