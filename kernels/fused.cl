@@ -106,11 +106,20 @@ ALWAYS_INLINE double4 fused_dem4(__global const float *z, int rows, int cols, do
     c = SELI(c, (int4)(cols - 2), c > cols - 2);
     double4 fr = row - convert_double4(r), fc = col - convert_double4(c);
     int4 k = r * cols + c;
-    float4 a = (float4)(z[k.s0], z[k.s1], z[k.s2], z[k.s3]);
-    float4 b = (float4)(z[k.s0 + 1], z[k.s1 + 1], z[k.s2 + 1], z[k.s3 + 1]);
-    k += cols;
-    float4 d = (float4)(z[k.s0], z[k.s1], z[k.s2], z[k.s3]);
-    float4 e = (float4)(z[k.s0 + 1], z[k.s1 + 1], z[k.s2 + 1], z[k.s3 + 1]);
+    float4 a, b, d, e;
+    if (k.s0 == k.s1 && k.s0 == k.s2 && k.s0 == k.s3) { /* one DEM cell (cells are larger than
+                                                           pixels): its four values once */
+        a = (float4)z[k.s0];
+        b = (float4)z[k.s0 + 1];
+        d = (float4)z[k.s0 + cols];
+        e = (float4)z[k.s0 + cols + 1];
+    } else {
+        a = (float4)(z[k.s0], z[k.s1], z[k.s2], z[k.s3]);
+        b = (float4)(z[k.s0 + 1], z[k.s1 + 1], z[k.s2 + 1], z[k.s3 + 1]);
+        k += cols;
+        d = (float4)(z[k.s0], z[k.s1], z[k.s2], z[k.s3]);
+        e = (float4)(z[k.s0 + 1], z[k.s1 + 1], z[k.s2 + 1], z[k.s3 + 1]);
+    }
     double4 v = (convert_double4(a) * (1.0 - fc) + convert_double4(b) * fc) * (1.0 - fr) +
                 (convert_double4(d) * (1.0 - fc) + convert_double4(e) * fc) * fr;
     return SELD((double4)NAN, v, in);
