@@ -309,7 +309,8 @@ inline double3 ray_intersect_pyramid(double3 s, double3 v, __global const float 
     /* the march starts one level under the lowest whose block holds the chord's two end
      * quads (L = the bit length of their indices' xor): from the top it would descend to
      * there, each block above holding the whole chord, which ends under every bound (at
-     * h_min - 2), the same path after (measured: 12 -> 6 steps a ray at nadir) */
+     * h_min - 2), the same path after (measured, 2000^2 natural nadir scene: 11.9 -> 2.8
+     * steps a ray on average) */
     int level = levels - 1;
     {
         int ar = CLAMPI(FLOOR_NONNEG(ra), 0, rows - 2), ac = CLAMPI(FLOOR_NONNEG(ca), 0, cols - 2);
