@@ -13,6 +13,7 @@ import threading
 import numpy as np
 
 from ..dem import Dem
+from ..engine.blas import one_blas_thread
 from ..engine.device import get_engine, prefetch_engine
 from ..engine.fused import fused_supported
 from ..engine.grids import Geodesy, coarse_grids
@@ -154,6 +155,13 @@ class PreparedScene:
                     np.uint8).reshape(hh, ww)
             return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
 
+        with one_blas_thread():  # (engine/blas.py: its spinning threads take the kernels' cores)
+            yield from self._tiles(tiles, progress, start, finish)
+
+    def _tiles(self, tiles, progress, start, finish):
+        """compute's loop: each tile's geometry, its source read in the reader thread, the tile
+        before it finished (its block yielded) while this one's pass is launched."""
+        kern, opts, size = self.kern, self.opts, self.size
         pending = None
         for done, tile in enumerate(tiles, start=1):
             r0, c0, hh, ww = tile
