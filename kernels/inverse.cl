@@ -156,17 +156,39 @@ ALWAYS_INLINE double2 ground_tangents_dl(const line_table *t, int k, double line
     return (double2)(tx, ty);
 }
 
+/* tan(a + e) from tan a and |e| < 1e-3: tan e through e^5 (the next term, 17 e^7 / 315, is
+ * below 6e-23) and the addition formula (Abramowitz & Stegun 4.3.18) */
+ALWAYS_INLINE double tan_near(double ta, double e) {
+    double e2 = e * e;
+    double te = e + e * e2 * (1.0 / 3.0 + e2 * (2.0 / 15.0));
+    return (ta + te) / (1.0 - ta * te);
+}
+
 /* detector_tangents and its derivatives in line and sample: psi is linear in the sample within
  * a segment (slope q[k+1] - q[k]) plus the correction's c term, and depends on the line through
- * the correction's b term only; tan' = 1 + tan^2 */
+ * the correction's b term only; tan' = 1 + tan^2. Without a b term, psi = psi_k + e with psi_k
+ * the angle at detector k (its correction's a + c k included) and e = f (slope + c), a fraction
+ * of one detector's field of view: the tangent is tan_near of the host's tan psi_k, stored
+ * after the table (rows n .. 2n - 1 of psi, orthorect.engine.inverse.DeviceTables), in place
+ * of a full tangent */
 ALWAYS_INLINE double2 detector_tangents_d(const detector_table *d, int k, double line,
                                           double sample, double2 *dt_dl, double2 *dt_ds) {
     double f = sample - (double)k;
     __global const double *q = d->psi + 2 * k;
     double sx = q[2] - q[0], sy = q[3] - q[1];
-    double px = q[0] + f * sx + d->cx[0] + d->cx[1] * line + d->cx[2] * sample;
-    double py = q[1] + f * sy + d->cy[0] + d->cy[1] * line + d->cy[2] * sample;
-    double tx = -tan_arith(py), ty = tan_arith(px);
+    double ex = f * (sx + d->cx[2]), ey = f * (sy + d->cy[2]);
+    double tx, ty;
+    if (d->cx[1] == 0.0 && d->cy[1] == 0.0 && ex < 1e-3 && ex > -1e-3 && ey < 1e-3 &&
+        ey > -1e-3) {
+        __global const double *tk = d->psi + 2 * (d->n + k);
+        tx = -tan_near(tk[1], ey);
+        ty = tan_near(tk[0], ex);
+    } else {
+        double px = q[0] + f * sx + d->cx[0] + d->cx[1] * line + d->cx[2] * sample;
+        double py = q[1] + f * sy + d->cy[0] + d->cy[1] * line + d->cy[2] * sample;
+        tx = -tan_arith(py);
+        ty = tan_arith(px);
+    }
     double gx = -(1.0 + tx * tx), gy = 1.0 + ty * ty; /* d tx / d py, d ty / d px */
     *dt_dl = (double2)(gx * d->cy[1], gy * d->cx[1]);
     *dt_ds = (double2)(gx * (sy + d->cy[2]), gy * (sx + d->cx[2]));

@@ -4,6 +4,8 @@ ERFA and the twin's root (``image_from_ground`` on the same tables, forward diff
 
 from __future__ import annotations
 
+import dataclasses
+
 import erfa
 import numpy as np
 import pytest
@@ -20,6 +22,7 @@ from orthorect.model.locate import ground_at_height, image_from_ground
 from orthorect.model.sensor import SensorModel
 from orthorect.model.tables import TableModel
 from orthorect.scene import from_dict
+from orthorect.scene.camera import Correction
 
 
 def test_polynomial_trigonometry_against_numpy():
@@ -44,9 +47,20 @@ def test_polynomial_ecef_against_erfa():
     assert np.max(np.abs(arith_ecef(lon, lat, h) - erfa.gd2gc(1, lon, lat, h))) < 1e-8
 
 
-@pytest.mark.parametrize("kind", KINDS)
-def test_fast_newton_lands_on_the_twins_root(kind):
-    model = SensorModel(from_dict(make_scene(kind, 31)))
+# LOS corrections (seed 000 eq. 14, a + b line + c sample): none; a and c only (the per-pixel
+# tangent from the table of each detector's tangent); with a b term (a full tangent per pixel)
+CORRECTIONS = {"none": None, "a+c": ([2e-5, 0.0, 3e-8], [-1e-5, 0.0, 2e-8]),
+               "a+b+c": ([2e-5, 4e-9, 3e-8], [-1e-5, -3e-9, 2e-8])}
+
+
+@pytest.mark.parametrize("kind,corr", [(k, "none") for k in KINDS]
+                         + [(KINDS[0], "a+c"), (KINDS[0], "a+b+c")])
+def test_fast_newton_lands_on_the_twins_root(kind, corr):
+    scene = from_dict(make_scene(kind, 31))
+    if CORRECTIONS[corr] is not None:
+        scene = dataclasses.replace(scene, correction=Correction(
+            *(np.array(c) for c in CORRECTIONS[corr])))
+    model = SensorModel(scene)
     tm = TableModel(model)
     rng = np.random.default_rng(5)
     n = 4000

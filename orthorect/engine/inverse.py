@@ -49,9 +49,16 @@ class DeviceTables:
             corr[:3], corr[3:] = dt.correction.psi_x, dt.correction.psi_y
         centre, sol = affine_guess(tm)
         guess = np.concatenate([centre, sol.ravel()])
+        # rows n..2n-1: tan of each detector's corrected angle (psi + a + c k), the per-pixel
+        # Newton's tangent table (inverse.cl detector_tangents_d); kernels reading psi alone
+        # use rows 0..n-1
+        k = np.arange(dt.psi_x.size)
+        psi = np.stack([dt.psi_x, dt.psi_y], axis=1)
+        tan_k = np.tan(np.stack([dt.psi_x + corr[0] + corr[2] * k,
+                                 dt.psi_y + corr[3] + corr[5] * k], axis=1))
         return cls(eng, const_buffer(eng, lt.positions),
                    const_buffer(eng, lt.rotations.reshape(-1, 9)), lt.first_line, lt.n,
-                   const_buffer(eng, np.stack([dt.psi_x, dt.psi_y], axis=1)), dt.psi_x.size,
+                   const_buffer(eng, np.concatenate([psi, tan_k])), dt.psi_x.size,
                    const_buffer(eng, corr), const_buffer(eng, guess),
                    float(max(tm.lines, tm.samples)), tm.lines, tm.samples)
 
