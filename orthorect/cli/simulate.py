@@ -17,7 +17,9 @@ OUTPUTS = ("scene.json", "truth.json", "dem.tif", "texture.tif", "image.tif", "g
 @click.option("--sensor", default="zy3-nadir", show_default=True,
               type=click.Choice(["zy3-nadir", "zy3-fore", "zy3-aft", "spot5-hrs-fore",
                                  "spot5-hrs-aft"]))
-@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--seed", default=0, show_default=True, type=int,
+              help="Scene seed: the same files bit for bit within one version of orthorect "
+                   "(not across versions).")
 @click.option("--lines", default=512, show_default=True, type=click.IntRange(16, MAX_LINES))
 @click.option("--samples", default=512, show_default=True,
               type=click.IntRange(16, MAX_SAMPLES))
