@@ -102,15 +102,13 @@ def test_hash_and_phi_are_what_the_texture_is_defined_with():
 
 def _check_tile(spec, origin, rr=None, cc=None):
     """A tile (two float32 matrix products) against the float64 per-pixel definition on
-    2000 of its pixels (or ``rr``, ``cc``): within the 1/64 DN of the value steps and float32
-    rounding."""
+    2000 of its pixels (or ``rr``, ``cc``): within float32 rounding."""
     tile = tx.make_tiles(spec, np.array([origin]))[0]
-    assert np.all(tile * tx.STEPS == np.rint(tile * tx.STEPS))
     if rr is None:
         rng = np.random.default_rng(origin[0] + origin[1])
         rr, cc = rng.integers(0, tx.TILE, 2000), rng.integers(0, tx.TILE, 2000)
     want = _direct(spec, origin[0] + rr, origin[1] + cc)
-    assert np.max(np.abs(tile[rr, cc] - want)) < 1 / 64 + 2e-3
+    assert np.max(np.abs(tile[rr, cc] - want)) < 2e-3
     return tile
 
 
@@ -177,6 +175,11 @@ def test_tiled_sampler_is_the_whole_grid_bilinear(tmp_path):
             assert np.isnan(got).any() and np.isfinite(got).any()
             ok = np.isfinite(want)
             assert np.array_equal(got[ok], want[ok])
+        # across tile borders and corners: the four corners in up to four tiles
+        rr, cc = np.meshgrid([255.3, 255.9, 511.5, 255.0], [255.6, 511.2, 767.99, 256.0])
+        lon, lat = tr @ (cc.ravel() + 0.5, rr.ravel() + 0.5)
+        got, want = tt.sample(lon, lat), grid.sample(lon, lat)
+        assert np.isfinite(want).all() and np.array_equal(got, want)
         tt.finish()
         assert len(tt.cache) == 0 and tt.written.all()
     with rasterio.open(path) as ds:

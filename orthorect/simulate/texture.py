@@ -262,9 +262,6 @@ def make_tiles(spec: TextureSpec, origins: np.ndarray) -> np.ndarray:
         for tile, (r0, c0) in zip(tiles, part.tolist(), strict=True):
             draw_features(spec, tile, r0, c0)
         np.clip(tiles, 0.0, 1023.0, out=tiles)
-        tiles *= np.float32(STEPS)  # values in steps of 1/STEPS DN: texture.tif compresses
-        np.rint(tiles, out=tiles)
-        tiles /= np.float32(STEPS)
         out[k0:k0 + part.shape[0]] = tiles
     return out
 
@@ -280,7 +277,7 @@ def tiled_writer(path, rows: int, cols: int, transform, **options) -> Iterator:
 
     profile = {"driver": "GTiff", "height": rows, "width": cols, "count": 1,
                "dtype": "float32", "tiled": True, "blockxsize": TILE, "blockysize": TILE,
-               "compress": "deflate", "crs": "EPSG:4326", "transform": transform,
+               "crs": "EPSG:4326", "transform": transform,
                "BIGTIFF": "IF_SAFER"}
     profile.update(options)
     with atomic_path(path) as tmp, rasterio.Env(GDAL_CACHEMAX=64), \
@@ -329,12 +326,11 @@ def single_thread_blas() -> Iterator[None]:
         set_(ctypes.c_int(before))
 
 
-#: the texture's values are multiples of 1 / STEPS DN (error <= 1/64 DN; the image is its
-#: bilinear samples rounded to whole DN): texture.tif then compresses with the floating-point
-#: predictor, ZSTD level 1 on all cores: 58 MB in 0.46 s for the 6100 x 6443 texture, against
-#: 129 MB in 1.6 s (deflate 1, full mantissas), 156 MB in 0.31 s (none) (measured)
-STEPS = 32
-TEXTURE_CO = {"compress": "zstd", "zstd_level": 1, "predictor": 3, "num_threads": "ALL_CPUS"}
+#: texture.tif's creation options: uncompressed. Measured, the 624 tiles of the 2000^2 scene
+#: (6100 x 6443 float32) written by windows on 2 cores shared with other work: none 0.30 s,
+#: 156 MB; ZSTD 1 0.59 s, 100 MB; ZSTD 1 + floating-point predictor on values in 1/32 DN
+#: steps 0.86-1.0 s, 66 MB; deflate 1 2.1 s, 89 MB (the old texture: deflate 1, 136 MB)
+TEXTURE_CO = {"compress": None}
 
 #: tiles per batch of matrix products (~1.2 MB of lattice and weights per tile)
 TILES_PER_BATCH = 16
@@ -405,27 +401,41 @@ class TiledTexture:
         ci = np.clip(np.floor(col), 0, max(nx - 2, 0)).astype(np.intp)
         fr, fc = row - ri, col - ci
         t, ntc = TILE, self.ntc
-        # the tiles of the four corners (the points outside use cell (0, 0): tile 0)
-        tr0, tr1, tc0, tc1 = ri // t, (ri + 1) // t, ci // t, (ci + 1) // t
-        lr0, lr1, lc0, lc1 = ri - tr0 * t, ri + 1 - tr1 * t, ci - tc0 * t, ci + 1 - tc1 * t
-        corner_keys = [tr0 * ntc + tc0, tr0 * ntc + tc1, tr1 * ntc + tc0, tr1 * ntc + tc1]
+        t1 = t + 1
+        # each point's tile (the points outside use cell (0, 0): tile 0) and, for the points on
+        # a tile's last row or column, the tiles their other corners lie in
+        tr, tc = ri // t, ci // t
+        lr, lc = ri - tr * t, ci - tc * t
+        key = tr * ntc + tc
         mark = np.zeros(self.ntr * ntc, dtype=bool)
-        for k in corner_keys:
-            mark[k] = True
+        mark[key] = True
+        er, ec = lr == t - 1, lc == t - 1
+        mark[key[er] + ntc] = True
+        mark[key[ec] + 1] = True
+        mark[key[er & ec] + ntc + 1] = True
         keys = np.flatnonzero(mark)
         missing = np.array([k for k in keys.tolist() if k not in self.cache], dtype=np.intp)
         if missing.size:
             self._make(missing)
-        lut = np.zeros(self.ntr * ntc, dtype=np.intp)
-        lut[keys] = np.arange(keys.size) * (t * t)
-        stack = np.empty((keys.size, t, t), dtype=np.float32)
+        # the tiles with an apron (the next tiles' first row and column) where a point needs it
+        stack = np.empty((keys.size, t1, t1), dtype=np.float32)
         for n, k in enumerate(keys.tolist()):
             tile, _ = self.cache[k]
-            stack[n] = tile
+            stack[n, :t, :t] = tile
             self.cache[k] = (tile, self.calls)
+            right = k % ntc + 1 < ntc and mark[k + 1]
+            below = k + ntc < mark.size and mark[k + ntc]
+            if right:
+                stack[n, :t, t] = self.cache[k + 1][0][:, 0]
+            if below:
+                stack[n, t, :t] = self.cache[k + ntc][0][0, :]
+            if right and below and mark[k + ntc + 1]:
+                stack[n, t, t] = self.cache[k + ntc + 1][0][0, 0]
+        lut = np.zeros(self.ntr * ntc, dtype=np.intp)
+        lut[keys] = np.arange(keys.size) * (t1 * t1)
         flat = stack.reshape(-1)
-        d = [flat[lut[k] + r * t + c] for k, r, c in zip(
-            corner_keys, (lr0, lr0, lr1, lr1), (lc0, lc1, lc0, lc1), strict=True)]
+        base = lut[key] + lr * t1 + lc
+        d = [flat[base], flat[base + 1], flat[base + t1], flat[base + t1 + 1]]
         v = ((d[0] * (1 - fc) + d[1] * fc) * (1 - fr) + (d[2] * (1 - fc) + d[3] * fc) * fr)
         for k in [k for k, (_, used) in self.cache.items() if used <= self.calls - self.keep]:
             del self.cache[k]
