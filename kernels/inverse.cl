@@ -5,8 +5,9 @@
  * forward-difference 2x2 Jacobian (step 1e-3 px), the twin's own iteration, started from the
  * scene's affine guess [x - c, y - c, z - c, 1] -> (line, sample).
  * inverse_newton_fast (every pixel, ortho_exact in grid3d.cl): the same residuals and root with
- * an analytic Jacobian and no library call (sin, cos, tan and the normal radius's square root
- * by polynomials), and a step inside the tables' linear segments accepted at once (below). */
+ * an analytic Jacobian and no library call (sin, cos and the normal radius's square root by
+ * polynomials, the detectors' tangents from a table of them), and a step inside the tables'
+ * linear segments accepted at once (below): one iteration from the grid's first guess. */
 #include "common.h"
 
 inline double2 inverse_residual(const line_table *lt, const detector_table *dt, double line,
@@ -199,8 +200,9 @@ ALWAYS_INLINE double2 detector_tangents_d(const detector_table *d, int k, double
  * line, tangents of linear angles), so a Newton step with its exact Jacobian that ends in the
  * segments it started from lands within C d^2 of the root; measured on a ZY-3 tile with starts
  * 0.01-1.4 px off, C ~ 1e-9 / px (6e-10 px after a 0.4 px step, the rounding floor). A step
- * across a segment's end does not (the Jacobian changes there: measured 4e-6 d), so it iterates
- * on to the step tolerance. Steps below this accept in-segment. */
+ * across a segment's end does not (the Jacobian changes there: one step off by 4e-6 d on that
+ * tile, up to 5e-4 d on the test scenes), so it iterates on to the step tolerance. Steps below
+ * this accept in-segment (tests/test_exact_newton.py). */
 #define NEWTON_SEGMENT_STEP 0.05
 
 /* inverse_newton with the analytic Jacobian: one line state and one pair of detector tangents

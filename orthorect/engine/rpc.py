@@ -28,7 +28,8 @@ class RpcDevice:
         coef = np.stack([rpc.line_num, rpc.line_den, rpc.samp_num, rpc.samp_den], axis=1)
         norm = np.array([rpc.line_off, rpc.samp_off, rpc.lat_off, rpc.lon_off, rpc.h_off,
                          rpc.line_scale, rpc.samp_scale, rpc.lat_scale, rpc.lon_scale,
-                         rpc.h_scale, *np.asarray(rpc.bias, float).ravel()])
+                         rpc.h_scale, *np.asarray(rpc.bias, float).ravel(),
+                         1.0 / rpc.lat_scale, 1.0 / rpc.lon_scale, 1.0 / rpc.h_scale])
         self._args = [const_buffer(engine, coef), const_buffer(engine, norm)]
 
     def nodes(self, lon: np.ndarray, lat: np.ndarray, h: np.ndarray) -> np.ndarray:
