@@ -244,14 +244,15 @@ print(json.dumps(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
 
 
 def test_memory_does_not_grow_with_the_texture(tmp_path):
-    """Peak RSS of a 1200^2 scene (texture 3.6 x 3.8 kpx, 55 MB in float32, 330 MB for the
-    old full-grid synthesis) over a 600^2 one: the image and its DEM, not the texture."""
+    """Peak RSS of a 2000^2 scene over a 1000^2 one (textures 6100 x 6443 and 3.1k x 3.3k
+    pixels: 29 Mpx more, 116 MB in float32, ~700 MB in the old full-grid synthesis's float64
+    spectra): the image, the DEM and blocks a line of the image wide, measured 37-44 MB."""
     peaks = []
-    for n in (600, 1200):
+    for n in (1000, 2000):
         res = subprocess.run([sys.executable, "-c", _RSS, str(tmp_path / str(n)), str(n)],
                              capture_output=True, text=True, check=True)
         peaks.append(json.loads(res.stdout.strip().splitlines()[-1]) / 1024)
         with rasterio.open(tmp_path / str(n) / "texture.tif") as ds:
             shape = ds.shape
-    assert shape[0] * shape[1] > 12e6
-    assert peaks[1] - peaks[0] < 45, peaks  # MB
+    assert shape[0] * shape[1] > 35e6
+    assert peaks[1] - peaks[0] < 80, peaks  # MB

@@ -269,7 +269,7 @@ def make_tiles(spec: TextureSpec, origins: np.ndarray) -> np.ndarray:
 @contextlib.contextmanager
 def tiled_writer(path, rows: int, cols: int, transform, **options) -> Iterator:
     """A float32 lon/lat GeoTIFF of TILE-pixel blocks open for writing by windows, renamed into
-    ``path`` when the block ends (GDAL's block cache held to 64 MB: the tiles go to the file,
+    ``path`` when the block ends (GDAL's block cache held to 16 MB: the tiles go to the file,
     not to memory)."""
     import rasterio
 
@@ -280,7 +280,7 @@ def tiled_writer(path, rows: int, cols: int, transform, **options) -> Iterator:
                "crs": "EPSG:4326", "transform": transform,
                "BIGTIFF": "IF_SAFER"}
     profile.update(options)
-    with atomic_path(path) as tmp, rasterio.Env(GDAL_CACHEMAX=64), \
+    with atomic_path(path) as tmp, rasterio.Env(GDAL_CACHEMAX=16), \
             rasterio.open(tmp, "w", **profile) as ds:
         yield ds
 
@@ -441,26 +441,13 @@ class TiledTexture:
             del self.cache[k]
         return np.where(inside, v, np.nan)
 
-    def finish(self, workers: int = 2) -> None:
-        """Make and write the tiles not written yet (no ray fell on them): batches made by
-        ``workers`` threads (the matrix products release the GIL; the buildings' small array
-        work and GDAL's compression threads leave little: all 624 tiles of a 2000^2 scene made
-        and written in 1.01 s with 2 workers, 1.08-1.11 s with one, 1.7 s of CPU either way,
-        measured on 2 cores), written in order by this one; at most 2 ``workers`` batches
-        wait (memory stays bounded)."""
-        from collections import deque
-        from concurrent.futures import ThreadPoolExecutor
-
+    def finish(self) -> None:
+        """Make and write the tiles not written yet (no ray fell on them), a batch at a time.
+        (Two threads making the batches: all 624 tiles of a 2000^2 scene in 1.01 s against
+        1.08-1.11 s on one, 1.7 s of CPU either way on 2 cores -- the buildings' small array
+        work holds the GIL, GDAL's threads take the other core -- and 25-45 MB more peak
+        memory, the threads' own malloc arenas: not kept.)"""
         self.cache.clear()
         todo = np.flatnonzero(~self.written)
-        batches = [todo[k0:k0 + TILES_PER_BATCH] for k0 in range(0, todo.size, TILES_PER_BATCH)]
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            queue: deque = deque()
-            for keys in batches:
-                queue.append((keys, pool.submit(make_tiles, self.spec, self._origins(keys))))
-                if len(queue) >= 2 * workers:
-                    done, fut = queue.popleft()
-                    self._make(done, cache=False, tiles=fut.result())
-            while queue:
-                done, fut = queue.popleft()
-                self._make(done, cache=False, tiles=fut.result())
+        for k0 in range(0, todo.size, TILES_PER_BATCH):
+            self._make(todo[k0:k0 + TILES_PER_BATCH], cache=False)
