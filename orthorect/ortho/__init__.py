@@ -50,6 +50,7 @@ def orthorectify(image: str | os.PathLike, model, dem, out: str | os.PathLike,
     Returns a report: output grid, timings, throughput, grid error per tile and overall.
     """
     from ..dem import Dem
+    from ..engine.blas import one_blas_thread
     from ..geomodel import GeoModel
     from ..io.outputs import check_outputs
     from .prepared_scene import DEVICE_LOCK, PreparedScene
@@ -66,7 +67,8 @@ def orthorectify(image: str | os.PathLike, model, dem, out: str | os.PathLike,
                   {"image": image, "model": model.name, "geoid": geoid,
                    "DEM": dem.source if isinstance(dem, Dem) else dem},
                   overwrite=True)
-    with DEVICE_LOCK:
+    # (numpy's BLAS on one thread for the whole job: engine/blas.py)
+    with DEVICE_LOCK, one_blas_thread():
         ps = PreparedScene(image, model, dem, opts, geoid, info=info)
         try:
             return write_output(ps.plan, out, opts, ps.compute(ps.plan.tiles, progress), t_start)
