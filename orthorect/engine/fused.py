@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .launch import const_buffer, launch, read_back, work_buffer
+from .launch import InFlight, const_buffer, launch, read_back, work_buffer
 from .resample import check_nodata
 
 # image (= output) types the fused pass reads and writes; the others take the three kernels
@@ -55,8 +55,9 @@ def grid_resample(kern, cg, height: int, width: int, nodes: np.ndarray, gstep: f
     :data:`~orthorect.engine.resample.METHODS`. Integer outputs follow
     :func:`~orthorect.engine.resample.to_dtype` (``dst_nodata`` an integer of the type).
 
-    ``queue``: where to run (default the engine's); ``wait=False``: return at once a
-    :class:`FusedRun` whose ``result()`` waits (the host prepares the next tile meanwhile)."""
+    ``queue``: where to run (default the engine's); ``wait=False``: return at once an
+    :class:`~orthorect.engine.launch.InFlight` whose ``result()`` waits (the host prepares the
+    next tile meanwhile)."""
     dt = np.dtype(src.dtype)
     name = FUSED_TYPES.get(dt.name)
     if name is None:
@@ -78,20 +79,7 @@ def grid_resample(kern, cg, height: int, width: int, nodes: np.ndarray, gstep: f
            np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
            np.float32(dst_nodata), np.float64(dst_nodata), np.int32(bool(np.any(cg.geoid))),
            queue=queue)
-    if wait:
-        return read_back(eng, out, (bands, n), dt, queue=queue)
-    import pyopencl as cl
-
-    host = np.empty((bands, n), dtype=dt)
-    return FusedRun(host, cl.enqueue_copy(queue, host, out, is_blocking=False))
+    return read_back(eng, out, (bands, n), dt, queue=queue, wait=wait)
 
 
-class FusedRun:
-    """A fused pass in flight: :meth:`result` waits for its copy back and gives the block."""
-
-    def __init__(self, host: np.ndarray, event):
-        self.host, self.event = host, event
-
-    def result(self) -> np.ndarray:
-        self.event.wait()
-        return self.host
+FusedRun = InFlight  # a fused pass in flight (its block's copy back)

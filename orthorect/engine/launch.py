@@ -50,12 +50,26 @@ def work_buffer(eng: Engine, nbytes: int):
     return cl.Buffer(eng.context, cl.mem_flags.READ_WRITE, max(int(nbytes), 1))
 
 
-def read_back(eng: Engine, buf, shape: tuple[int, ...], dtype=np.float64, queue=None
-              ) -> np.ndarray:
-    """The content of a device buffer as a host array of ``shape`` (after ``queue``'s work)."""
+def read_back(eng: Engine, buf, shape: tuple[int, ...], dtype=np.float64, queue=None,
+              wait: bool = True):
+    """The content of a device buffer as a host array of ``shape`` (after ``queue``'s work);
+    ``wait=False``: at once a :class:`InFlight` whose ``result()`` waits for it (the host
+    prepares the next tile meanwhile)."""
     import pyopencl as cl
 
     out = np.empty(shape, dtype=dtype)
-    cl.enqueue_copy(queue or eng.queue, out, buf)
-    return out
+    ev = cl.enqueue_copy(queue or eng.queue, out, buf, is_blocking=wait)
+    return out if wait else InFlight(out, ev)
+
+
+class InFlight:
+    """A block on its way back from the device: :meth:`result` waits for its copy and gives
+    it."""
+
+    def __init__(self, host: np.ndarray, event):
+        self.host, self.event = host, event
+
+    def result(self) -> np.ndarray:
+        self.event.wait()
+        return self.host
 

@@ -112,12 +112,13 @@ def source_window(coords: np.ndarray, method: str, img_lines: int,
 def resample_coords(eng: Engine, coords_buf, n: int, src: np.ndarray, row0: int, col0: int,
                     img_lines: int, img_samples: int, method: int, src_nodata: float | None,
                     dst_nodata: float, out_dtype: str | None = None, queue=None,
-                    wait_for=None) -> np.ndarray:
+                    wait_for=None, wait: bool = True):
     """resample.cl at ``n`` coordinates already on the device (``coords_buf``, n x 2 doubles),
     as is (no window check): ``(bands, n)`` float32, or ``out_dtype`` (an integer type of
     :data:`DEVICE_INT_TYPES`) converted on the device exactly as :func:`to_dtype` converts on
     the host. ``queue``, ``wait_for``: where to run, after which events (the pipeline's side
-    queue, after the coordinates are computed)."""
+    queue, after the coordinates are computed); ``wait=False``: an
+    :class:`~orthorect.engine.launch.InFlight` of the block, at once."""
     src = np.ascontiguousarray(src, dtype=np.float32)
     bands, rows, cols = src.shape
     if n == 0:
@@ -130,11 +131,11 @@ def resample_coords(eng: Engine, coords_buf, n: int, src: np.ndarray, row0: int,
            np.int32(method), np.float32(src_nodata if has_nd else 0.0), np.int32(has_nd),
            np.float32(dst_nodata), queue=queue, wait_for=wait_for)
     if out_dtype is None:
-        return read_back(eng, b_out, (bands, n), np.float32, queue=queue)
+        return read_back(eng, b_out, (bands, n), np.float32, queue=queue, wait=wait)
     b_typed = work_buffer(eng, bands * n * np.dtype(out_dtype).itemsize)
     launch(eng, DEVICE_INT_TYPES[out_dtype], bands * n, b_out, b_typed, np.int32(bands * n),
            np.float64(dst_nodata), queue=queue)
-    return read_back(eng, b_typed, (bands, n), out_dtype, queue=queue)
+    return read_back(eng, b_typed, (bands, n), out_dtype, queue=queue, wait=wait)
 
 
 def resample(src: np.ndarray, row0: int, col0: int, img_lines: int, img_samples: int,

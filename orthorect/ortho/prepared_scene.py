@@ -110,9 +110,23 @@ class PreparedScene:
         side = self.side_queue() if fused else None
 
         def start(job):
-            """The tile's fused pass in flight (engine/fused.py), or None."""
-            _, tg, fut = job
-            if not (fused and tg.grid is not None and fut is not None):
+            """The tile's block in flight, or None (finish computes it): grid mode's fused pass
+            (engine/fused.py), or exact mode's resampling of the coordinates the exact kernel
+            leaves on the device, queued behind it without waiting (the host prepares the
+            next tile, whose exact kernel then queues behind this resampling: no idle device
+            between tiles)."""
+            (_, _, hh, ww), tg, fut = job
+            if fut is None:
+                return None
+            if tg.grid is None and tg.coords is not None and on_device:  # exact mode
+                data = fut.result()
+                if data is None:
+                    return None
+                return resample_coords(kern.eng, tg.coords, hh * ww, data, tg.window[0],
+                                       tg.window[2], size[0], size[1], self.code,
+                                       self.src_nodata, nodata, out_dtype=self.dtype,
+                                       wait=False)
+            if not (fused and tg.grid is not None):
                 return None
             data = fut.result()
             if data is None or data.dtype != self.dtype:
@@ -123,7 +137,7 @@ class PreparedScene:
         def finish(job, run=None):
             (r0, c0, hh, ww), tg, fut = job
             data = fut.result() if fut is not None else None
-            if run is not None:  # grid mode, one pass (fused.cl)
+            if run is not None:  # in flight since start(): fused.cl, or exact mode's
                 block = run.result()
             elif data is None:
                 block = np.full((bands, hh * ww), fill, dtype=self.dtype)
