@@ -384,7 +384,12 @@ def simulate(outdir: str | Path, opts: SimulationOptions, progress=None) -> dict
             def post(tile: np.ndarray, tile_tr) -> np.ndarray:
                 return roof_texture(tile, tile_tr, dem, roofs)
         tex_path = out / "texture.tif"
-        with texture.single_thread_blas(), \
+        # (numpy's BLAS on one thread: its idle threads spin on the cores of the ray kernel's
+        # PoCL threads, measured 2000^2 rays 2.6 -> 6.3 s, texture 0.4 -> 8.9 s with two;
+        # one is also faster for the tiles' small products, 0.54 against 0.85 ms a tile)
+        from ..engine.blas import one_blas_thread
+
+        with one_blas_thread(), \
                 texture.tiled_writer(tex_path, tny, tnx, ttr, **texture.TEXTURE_CO) as ds:
             tex = texture.TiledTexture(spec, ttr, ds, post)
             raw, holes = render(model, dem, tex, progress=progress)

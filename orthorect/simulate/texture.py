@@ -285,47 +285,6 @@ def tiled_writer(path, rows: int, cols: int, transform, **options) -> Iterator:
         yield ds
 
 
-@contextlib.contextmanager
-def single_thread_blas() -> Iterator[None]:
-    """OpenBLAS on one thread inside the block (numpy's own OpenBLAS, found among the loaded
-    libraries and called through ctypes; nothing where there is none). The texture's products
-    are small (256 x 175 x 256): one thread makes them faster than two (0.54 against 0.85 ms
-    a tile, measured), and OpenBLAS's idle threads spin: interleaved with the ray kernel's
-    PoCL threads on the same cores they took the 2000^2 render from 2.6 to 6.3 s and the
-    texture from 0.4 to 8.9 s (measured)."""
-    import ctypes
-
-    fns = None
-    try:
-        with open("/proc/self/maps") as fh:
-            libs = sorted({line.split()[-1] for line in fh
-                           if "openblas" in line.rsplit("/", 1)[-1].lower()})
-        for lib in libs:
-            dll = ctypes.CDLL(lib)
-            for suffix in ("scipy_openblas_%s_num_threads64_", "openblas_%s_num_threads64_",
-                           "openblas_%s_num_threads"):
-                try:
-                    fns = (getattr(dll, suffix % "get"), getattr(dll, suffix % "set"))
-                    break
-                except AttributeError:
-                    continue
-            if fns:
-                break
-    except OSError:
-        fns = None
-    if not fns:
-        yield
-        return
-    get, set_ = fns
-    get.restype = ctypes.c_int
-    before = int(get())
-    set_(ctypes.c_int(1))
-    try:
-        yield
-    finally:
-        set_(ctypes.c_int(before))
-
-
 #: texture.tif's creation options: uncompressed. Measured, the 624 tiles of the 2000^2 scene
 #: (6100 x 6443 float32) written by windows on 2 cores shared with other work: none 0.30 s,
 #: 156 MB; ZSTD 1 0.59 s, 100 MB; ZSTD 1 + floating-point predictor on values in 1/32 DN
