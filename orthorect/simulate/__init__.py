@@ -342,6 +342,10 @@ def simulate(outdir: str | Path, opts: SimulationOptions, progress=None) -> dict
         sensor = dataclasses.replace(sensor, along_view_deg=float(opts.pitch))
     if opts.terrain not in TERRAINS:
         raise ValueError(f"unknown terrain {opts.terrain!r} (known: {', '.join(TERRAINS)})")
+    if opts.render:  # the OpenCL context and program built while the orbit and terrain are made
+        from ..engine.device import prefetch_engine
+
+        prefetch_engine()
     rng = np.random.default_rng(opts.seed)
     nominal = make_scene(sensor, rng, opts.lines, opts.samples, opts.lon, opts.lat,
                          jitter=opts.jitter, roll_deg=opts.roll)
