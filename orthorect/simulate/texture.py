@@ -86,6 +86,16 @@ def octave_amplitudes() -> np.ndarray:
     return np.sqrt(fields + detail) * mtf / _noise_std()
 
 
+def _mix_int(x: int) -> int:
+    """:func:`mix` of one Python integer (a numpy call costs ~10 us a scalar)."""
+    x &= 0xFFFFFFFF
+    x ^= x >> 16
+    x = (x * 0x7FEB352D) & 0xFFFFFFFF
+    x ^= x >> 15
+    x = (x * 0x846CA68B) & 0xFFFFFFFF
+    return x ^ (x >> 16)
+
+
 def mix(x) -> np.ndarray:
     """C. Wellons' lowbias32 integer hash on uint32 (wrapping arithmetic)."""
     x = np.asarray(x).astype(np.uint32)
@@ -210,6 +220,26 @@ def noise_tiles(spec: TextureSpec, origins: np.ndarray) -> np.ndarray:
     return out
 
 
+def _road_band(cs: float, sn: float, off: float, cc: float, rc: float, r0: int, c0: int,
+               n: int, lim: float) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, columns) in the tile of every pixel that may lie within ``lim`` of the road
+    cs (c - cc) + sn (r - rc) = off: along the faster-changing axis, a window of
+    ceil(2 lim / |slope|) + 2 pixels from below the line's crossing (9x fewer than the tile)."""
+    along = np.arange(n)
+    if abs(cs) >= abs(sn):  # d changes faster along the columns: a band of columns a row
+        centre = cc + (off - sn * (r0 + along - rc)) / cs - c0
+        half = lim / abs(cs)
+    else:
+        centre = rc + (off - cs * (c0 + along - cc)) / sn - r0
+        half = lim / abs(sn)
+    w = math.ceil(2 * half) + 2
+    across = np.floor(centre - half).astype(np.int64)[:, None] + np.arange(w)[None, :]
+    ok = (across >= 0) & (across < n)
+    first = np.broadcast_to(along[:, None], across.shape)[ok]
+    second = across[ok]
+    return (first, second) if abs(cs) >= abs(sn) else (second, first)
+
+
 def draw_features(spec: TextureSpec, tile: np.ndarray, r0: int, c0: int) -> None:
     """In place: the roads and buildings over the tile (float32) whose first pixel is (r0, c0)."""
     n = tile.shape[0]
@@ -221,29 +251,34 @@ def draw_features(spec: TextureSpec, tile: np.ndarray, r0: int, c0: int) -> None
         corners = [cs * (c - cc) + sn * (r - rc) - off for r in rr[[0, -1]] for c in cols[[0, -1]]]
         if min(corners) > lim or max(corners) < -lim:
             continue
-        d = cs * (cols[None, :] - cc) + sn * (rr[:, None] - rc) - off
+        # the pixels with |d| < lim lie in a band along the road: per row (column), the
+        # columns (rows) within lim / |cos| (|sin|) of the road's line; d only there
+        ii, jj = _road_band(cs, sn, off, cc, rc, r0, c0, n, lim)
+        d = cs * (cols[jj] - cc) + sn * (rr[ii] - rc) - off
         near = np.abs(d) < lim
-        alpha = blurred_box(d[near], -ROAD_HALF, ROAD_HALF)
-        v = tile[near]
-        tile[near] = v + alpha * (ROAD_DN - v)
+        ii, jj, d = ii[near], jj[near], d[near]
+        alpha = blurred_box(d, -ROAD_HALF, ROAD_HALF)
+        v = tile[ii, jj]
+        tile[ii, jj] = v + alpha * (ROAD_DN - v)
     # buildings: the cells whose boxes (centre 4..27 into the cell, half side <= 11.5) reach
     # the tile, in row-major order
-    ext = int(np.ceil(11.5 + REACH))
+    ext = math.ceil(11.5 + REACH)
     cy = np.arange((r0 - CELL - ext) // CELL, (r0 + n + ext) // CELL + 1)
     cx = np.arange((c0 - CELL - ext) // CELL, (c0 + n + ext) // CELL + 1)
     hb = mix(cx[None, :].astype(np.int64)
              + mix(cy[:, None].astype(np.int64) + spec.building_key).astype(np.int64))
-    for i, j in zip(*np.nonzero((hb & np.uint32(0xFFFF)) < BUILDING_P16), strict=True):
-        h = int(hb[i, j])
-        h2 = int(mix(h))
-        by = int(cy[i]) * CELL + 4 + (h2 & 0xFF) % 24
-        bx = int(cx[j]) * CELL + 4 + ((h2 >> 8) & 0xFF) % 24
+    on_i, on_j = np.nonzero((hb & np.uint32(0xFFFF)) < BUILDING_P16)
+    for i, j, h in zip(cy[on_i].tolist(), cx[on_j].tolist(), hb[on_i, on_j].tolist(),
+                       strict=True):
+        h2 = _mix_int(h)
+        by = i * CELL + 4 + (h2 & 0xFF) % 24
+        bx = j * CELL + 4 + ((h2 >> 8) & 0xFF) % 24
         hy, hx = 2 + ((h2 >> 16) & 0xFF) % 10, 2 + (h2 >> 24) % 10
         dn = BUILDING_DN[(h >> 16) & 1]
         ya, yb = by - hy - 0.5, by + hy - 0.5  # the box covers pixel centres by-hy..by+hy-1
         xa, xb = bx - hx - 0.5, bx + hx - 0.5
-        i0, i1 = max(int(np.ceil(ya - REACH)) - r0, 0), min(int(np.floor(yb + REACH)) - r0 + 1, n)
-        j0, j1 = max(int(np.ceil(xa - REACH)) - c0, 0), min(int(np.floor(xb + REACH)) - c0 + 1, n)
+        i0, i1 = max(math.ceil(ya - REACH) - r0, 0), min(math.floor(yb + REACH) - r0 + 1, n)
+        j0, j1 = max(math.ceil(xa - REACH) - c0, 0), min(math.floor(xb + REACH) - c0 + 1, n)
         if i1 <= i0 or j1 <= j0:
             continue
         alpha = (blurred_box(rr[i0:i1], ya, yb)[:, None]
