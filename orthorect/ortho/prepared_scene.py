@@ -173,8 +173,8 @@ class PreparedScene:
             yield from self._tiles(tiles, progress, start, finish)
 
     def _tiles(self, tiles, progress, start, finish):
-        """compute's loop: each tile's geometry, its source read in the reader thread, the tile
-        before it finished (its block yielded) while this one's pass is launched."""
+        """compute's loop: each tile's geometry, its source read in the reader thread and its
+        pass launched, then the tile before it finished (its block yielded)."""
         kern, opts, size = self.kern, self.opts, self.size
         pending = None
         for done, tile in enumerate(tiles, start=1):
@@ -188,10 +188,13 @@ class PreparedScene:
             if tg.window is not None:
                 a0, a1, b0, b1 = tg.window
                 fut = self.source.submit(a0, b0, a1 - a0, b1 - b0)
+            # this tile's pass queued behind the one before (the device goes from one to the
+            # next without waiting for the host), then the one before collected
+            job = (tile, tg, fut)
+            run = start(job)
             if pending is not None:
                 yield finish(*pending)
-            job = (tile, tg, fut)
-            pending = (job, start(job))
+            pending = (job, run)
             if progress is not None:
                 progress(done, len(tiles))
         if pending is not None:
