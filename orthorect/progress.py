@@ -37,7 +37,9 @@ class ProgressBar:
 
             # a pseudo-terminal without a size (0 x 0) would hide tqdm's bar
             size = shutil.get_terminal_size((100, 24))
-            self._bar = tqdm(total=self.total or None, unit=self.unit, leave=False,
+            # position 0: one line of its own, whatever other tqdm bar the process holds (tqdm
+            # would nest it under a live one and move the cursor up at the close)
+            self._bar = tqdm(total=self.total or None, unit=self.unit, leave=False, position=0,
                              file=self.stream or sys.stderr, mininterval=0.1,
                              ncols=size.columns or 100, nrows=size.lines or 24,
                              desc=self._desc(),

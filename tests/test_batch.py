@@ -278,7 +278,7 @@ def test_json_manifest_and_glob_form_make_the_same_jobs(scenes, tmp_path, monkey
     (root / "jobs.json").write_text(json.dumps(items))
     m = read_manifest(root / "jobs.json", out)
     assert [j.as_dict() | {"where": ""} for j in g] == [j.as_dict() | {"where": ""} for j in m]
-    assert g[0].options["resampling"] == "bicubic" and g[0].options["tile"] == 512
+    assert g[0].options["resampling"] == "bicubic" and g[0].options["tile"] == 1024
     assert g[3].out == str(out.resolve() / "s3.tif")
     # the default output pattern keeps the layout under --out-dir; a field typo is named
     g = glob_jobs("scenes/*/image.tif", out, "{dir}/truth.json", None, "{dir}/dem.tif", None,

@@ -203,7 +203,7 @@ def test_version_devices_verbosity_threads(scene):
     assert sum(r["chosen"] for r in rows) == 1 and all("compute_units" in r for r in rows)
     assert _run("ortho", "-h").output.startswith("Usage:")
     res = _ortho(scene, scene / "sim" / "image.tif", scene / "v.tif", "-v", "--tr", 5, 5)
-    assert "1 tiles of 512 px" in res.output and "tile at row" not in res.output
+    assert "1 tiles of 1024 px" in res.output and "tile at row" not in res.output
     res = _ortho(scene, scene / "sim" / "image.tif", scene / "v.tif", "-vv", "--tr", 5, 5)
     assert "tile at row 0 col 0" in res.output  # -vv: debug, per tile
     res = _ortho(scene, scene / "sim" / "image.tif", scene / "q.tif", "-q", "-ot", "Byte")

@@ -157,6 +157,14 @@ def test_nodata_of_the_type_and_cog_tiles():
         check_together({"nodata": 300.0, "cog": True, "tile": 100})  # dtype unknown yet
     check_together({"cog": True, "tile": 100, "co": {"BLOCKSIZE": "256"}})
     check_together({"cog": True, "tile": 96})
+    check_together({"cog": True, "tile": 1000})  # 512 and over: the COG's blocks are 512
+    from orthorect.ortho.writer import cog_options
+
+    assert cog_options(OrthoOptions())["BLOCKSIZE"] == "512"  # the default tile, 1024
+    assert cog_options(OrthoOptions(tile=1000))["BLOCKSIZE"] == "512"
+    assert cog_options(OrthoOptions(tile=256))["BLOCKSIZE"] == "256"
+    assert cog_options(OrthoOptions(creation_options={"BLOCKSIZE": "1024"}))[
+        "BLOCKSIZE"] == "1024"
     with pytest.raises(OptionError, match="uint16"):
         OrthoOptions(nodata=-1.0, dtype="UInt16").validate()
 

@@ -205,7 +205,8 @@ def ortho_options(defaults: bool = True):
                      help=h("Write a Cloud Optimized GeoTIFF.")),
         click.option("--tile", default=d("tile"), show_default=defaults,
                      type=OrthoValue("tile", "{}..{}".format(*TILE_RANGE)),
-                     help=h("Output tile size (px); with --cog also the COG's block size.")),
+                     help=h("Tile the engine computes at a time (px a side); the GeoTIFF's "
+                            "blocks are 512 px, a COG's too (or --tile when smaller).")),
         click.option("--dem-resampling", default=d("dem-resampling"), show_default=defaults,
                      type=OrthoValue("dem-resampling", _choices(DEM_RESAMPLING))),
         click.option("--device", default=None,

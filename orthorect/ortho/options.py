@@ -51,6 +51,7 @@ INT_RANGES = {"uint8": (0, 255), "int8": (-128, 127), "uint16": (0, 65535),
 FLOAT_MAX = {"float32": 3.4028234663852886e38, "float64": 1.7976931348623157e308}
 #: --tile: the output's tile size (px; with --cog also the COG's block size)
 TILE_RANGE = (16, 4096)
+COG_BLOCK = 512  # a COG's block size (px) for --tile 512 and over; a smaller --tile's own
 #: heights of the ground (m) an option may give (``--dem-fill``, ``--height``):
 #: ``orthorect.gcps.HEIGHT_RANGE`` (the Dead Sea shore to above Everest, with room), named here
 #: so that the command line starts without numpy (a test holds them equal)
@@ -254,11 +255,11 @@ def check_nodata(nodata: float | None, dtype: str | None) -> None:
 
 def check_together(values: dict) -> None:
     """The rules between options (by long name; those absent or None are not known yet):
-    ``--nodata`` a value of ``--dtype``; ``--tile`` with ``--cog`` a multiple of 16 unless a
-    ``BLOCKSIZE`` creation option says the COG's own."""
+    ``--nodata`` a value of ``--dtype``; ``--tile`` under 512 with ``--cog`` (the COG's blocks
+    then) a multiple of 16 unless a ``BLOCKSIZE`` creation option says the COG's own."""
     check_nodata(values.get("nodata"), values.get("dtype"))
     tile = values.get("tile")
-    if (values.get("cog") and isinstance(tile, int) and tile % 16
+    if (values.get("cog") and isinstance(tile, int) and tile < COG_BLOCK and tile % 16
             and "BLOCKSIZE" not in (values.get("co") or {})):
         raise OptionError(f"--tile {tile} with --cog: a COG's tiles are a multiple of 16 px",
                           key="tile", detail=f"{tile} with cog: a COG's tiles are a multiple "
@@ -285,7 +286,10 @@ class OrthoOptions:
     creation_options: dict = field(default_factory=dict)
     cog: bool = False
     device: str | None = None
-    tile: int = 512
+    # the tile the engine computes at a time (px a side): 1024 measured 15 % faster end to
+    # end than 512 on 2 cores (a fourth of the per-tile host work and launches; 2048 no
+    # faster, 768 between); the GeoTIFF's blocks stay 512 (plan.py), a COG's too
+    tile: int = 1024
     dem_bicubic: bool = False
     error_samples: int = 64  # grid error: pixels sampled per 512 x 512 px of tile (>= 64)
     gdal_cache_mb: int = 256  # GDAL block cache while writing (MB)

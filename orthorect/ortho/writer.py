@@ -19,7 +19,7 @@ from rasterio._err import CPLE_BaseError  # GDAL's errors (rasterio.errors does 
 from rasterio.windows import Window
 
 from ..io.raster import atomic_path, gdal_warnings
-from .options import OptionError, OrthoError, OrthoOptions
+from .options import COG_BLOCK, OptionError, OrthoError, OrthoOptions
 from .plan import OutputPlan
 from .tiles import TileReport
 
@@ -226,11 +226,11 @@ def _describe(dst, plan: OutputPlan) -> None:
 
 
 def cog_options(opts: OrthoOptions) -> dict:
-    """The COG driver's creation options: ``--co`` items, ``BLOCKSIZE`` from ``--tile``
-    unless ``--co BLOCKSIZE`` is given (a multiple of 16 px: checked by
-    :func:`~.plan.plan_output`)."""
+    """The COG driver's creation options: ``--co`` items, ``BLOCKSIZE`` 512 (GDAL's default),
+    or ``--tile`` when smaller (a multiple of 16 px: checked by the options' rules), unless
+    ``--co BLOCKSIZE`` is given."""
     co = dict(opts.creation_options.items())
-    co.setdefault("BLOCKSIZE", str(opts.tile))
+    co.setdefault("BLOCKSIZE", str(min(opts.tile, COG_BLOCK)))
     return co
 
 
