@@ -173,11 +173,13 @@ class PreparedScene:
             yield from self._tiles(tiles, progress, start, finish)
 
     def _tiles(self, tiles, progress, start, finish):
-        """compute's loop: each tile's geometry, its source read in the reader thread and its
-        pass launched, then the tile before it finished (its block yielded)."""
+        """compute's loop, one tile ahead: the next tile's geometry made and its source read
+        submitted (the reader thread reads it meanwhile), then this tile's pass launched (queued
+        behind the one before: the device goes from one to the next without waiting for the
+        host), then the tile before it finished (its block yielded)."""
         kern, opts, size = self.kern, self.opts, self.size
-        pending = None
-        for done, tile in enumerate(tiles, start=1):
+
+        def made(tile):
             r0, c0, hh, ww = tile
             cg = coarse_grids(self.geo, r0, c0, hh, ww)
             tg = tile_geometry(kern, self.geo, cg, tile, opts, tile_rng(tile), self.margin,
@@ -188,17 +190,28 @@ class PreparedScene:
             if tg.window is not None:
                 a0, a1, b0, b1 = tg.window
                 fut = self.source.submit(a0, b0, a1 - a0, b1 - b0)
-            # this tile's pass queued behind the one before (the device goes from one to the
-            # next without waiting for the host), then the one before collected
-            job = (tile, tg, fut)
+            return tile, tg, fut
+
+        ahead, pending, done = [], None, 0
+        for tile in [*tiles, None]:  # (None: the end, the last tile made is started)
+            if tile is not None:
+                ahead.append(made(tile))
+                if len(ahead) < 2:  # the first tile: made, the next one to be made first
+                    continue
+            if not ahead:
+                break
+            job = ahead.pop(0)
             run = start(job)
             if pending is not None:
                 yield finish(*pending)
+                done += 1
+                if progress is not None:
+                    progress(done, len(tiles))
             pending = (job, run)
-            if progress is not None:
-                progress(done, len(tiles))
         if pending is not None:
             yield finish(*pending)
+            if progress is not None:
+                progress(len(tiles), len(tiles))
 
     def side_queue(self):
         """A second queue on the scene's device (the fused passes; made once)."""
