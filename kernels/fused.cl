@@ -125,31 +125,6 @@ ALWAYS_INLINE double4 fused_dem4(__global const float *z, int rows, int cols, do
     return SELD((double4)NAN, v, in);
 }
 
-/* lagrange_weights (grid3d.cl) of four points */
-ALWAYS_INLINE void fused_lagrange4(int levels, double4 t, double4 *w) {
-    double4 d0 = t, d1 = t - 1.0, d2 = t - 2.0, d3 = t - 3.0, d4 = t - 4.0;
-    w[0] = 1.0;
-    if (levels == 2) {
-        w[0] = -d1;
-        w[1] = d0;
-    } else if (levels == 3) {
-        w[0] = 0.5 * d1 * d2;
-        w[1] = -d0 * d2;
-        w[2] = 0.5 * d0 * d1;
-    } else if (levels == 4) {
-        w[0] = (-1.0 / 6.0) * d1 * d2 * d3;
-        w[1] = 0.5 * d0 * d2 * d3;
-        w[2] = -0.5 * d0 * d1 * d3;
-        w[3] = (1.0 / 6.0) * d0 * d1 * d2;
-    } else if (levels == 5) {
-        w[0] = (1.0 / 24.0) * d1 * d2 * d3 * d4;
-        w[1] = (-1.0 / 6.0) * d0 * d2 * d3 * d4;
-        w[2] = 0.25 * d0 * d1 * d3 * d4;
-        w[3] = (-1.0 / 6.0) * d0 * d1 * d2 * d4;
-        w[4] = (1.0 / 24.0) * d0 * d1 * d2 * d3;
-    }
-}
-
 /* floor of values >= -1 (resample_floor) */
 ALWAYS_INLINE double4 fused_floor4(double4 x) {
     double4 t = convert_double4(convert_int4(x));
@@ -233,7 +208,7 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
                                    dc.x + cax * dc.y);                                            \
             if (has_geoid) h = h + (de.x + cax * de.y);                                           \
             double4 gax = px * ginv - (double)jx, w[5];                                           \
-            fused_lagrange4(levels, (h - h0) * idh, w);                                           \
+            lagrange_weights4(levels, (h - h0) * idh, w);                                           \
             double4 line = 0.0, sample = 0.0; /* NaN where h is */                                \
             for (int l = 0; l < levels; l++) {                                                    \
                 line += w[l] * (q[l].s0 + gax * q[l].s1);                                         \

@@ -13,30 +13,33 @@
  * written out: no division, no loop with a test per term, no switch (a switch, or a loop whose
  * trip count is an argument, in the per-pixel code stops PoCL's vectoriser; these branches on
  * the uniform K become selects). The weights of levels >= K are 0. */
-ALWAYS_INLINE void lagrange_weights(int levels, double t, double *w) {
-    double d0 = t, d1 = t - 1.0, d2 = t - 2.0, d3 = t - 3.0, d4 = t - 4.0;
-    w[0] = 1.0;
-    w[1] = w[2] = w[3] = w[4] = 0.0;
-    if (levels == 2) {
-        w[0] = -d1;
-        w[1] = d0;
-    } else if (levels == 3) {
-        w[0] = 0.5 * d1 * d2;
-        w[1] = -d0 * d2;
-        w[2] = 0.5 * d0 * d1;
-    } else if (levels == 4) {
-        w[0] = (-1.0 / 6.0) * d1 * d2 * d3;
-        w[1] = 0.5 * d0 * d2 * d3;
-        w[2] = -0.5 * d0 * d1 * d3;
-        w[3] = (1.0 / 6.0) * d0 * d1 * d2;
-    } else if (levels == 5) {
-        w[0] = (1.0 / 24.0) * d1 * d2 * d3 * d4;
-        w[1] = (-1.0 / 6.0) * d0 * d2 * d3 * d4;
-        w[2] = 0.25 * d0 * d1 * d3 * d4;
-        w[3] = (-1.0 / 6.0) * d0 * d1 * d2 * d4;
-        w[4] = (1.0 / 24.0) * d0 * d1 * d2 * d3;
+#define LAGRANGE_WEIGHTS(NAME, T)                                                  \
+    ALWAYS_INLINE void NAME(int levels, T t, T *w) {                               \
+        T d0 = t, d1 = t - 1.0, d2 = t - 2.0, d3 = t - 3.0, d4 = t - 4.0;          \
+        w[0] = 1.0;                                                                \
+        w[1] = w[2] = w[3] = w[4] = 0.0;                                           \
+        if (levels == 2) {                                                         \
+            w[0] = -d1;                                                            \
+            w[1] = d0;                                                             \
+        } else if (levels == 3) {                                                  \
+            w[0] = 0.5 * d1 * d2;                                                  \
+            w[1] = -d0 * d2;                                                       \
+            w[2] = 0.5 * d0 * d1;                                                  \
+        } else if (levels == 4) {                                                  \
+            w[0] = (-1.0 / 6.0) * d1 * d2 * d3;                                    \
+            w[1] = 0.5 * d0 * d2 * d3;                                             \
+            w[2] = -0.5 * d0 * d1 * d3;                                            \
+            w[3] = (1.0 / 6.0) * d0 * d1 * d2;                                     \
+        } else if (levels == 5) {                                                  \
+            w[0] = (1.0 / 24.0) * d1 * d2 * d3 * d4;                               \
+            w[1] = (-1.0 / 6.0) * d0 * d2 * d3 * d4;                               \
+            w[2] = 0.25 * d0 * d1 * d3 * d4;                                       \
+            w[3] = (-1.0 / 6.0) * d0 * d1 * d2 * d4;                               \
+            w[4] = (1.0 / 24.0) * d0 * d1 * d2 * d3;                               \
+        }                                                                          \
     }
-}
+LAGRANGE_WEIGHTS(lagrange_weights, double)
+LAGRANGE_WEIGHTS(lagrange_weights4, double4) /* four pixels at once (fused.cl) */
 
 /* grid: K levels x gy x gx nodes x 2 (line, sample); node (j, i) at tile pixel (i*gstep, j*gstep);
  * levels h_k = h0 + k*dh: bilinear in x, y, Lagrange through the K levels at height h.
