@@ -67,18 +67,25 @@ class Grid:
     def sample(self, lon: np.ndarray, lat: np.ndarray) -> np.ndarray:
         """Bilinear value at lon/lat (degrees); NaN outside the grid or next to nodata."""
         row, col = self.pixel(lon, lat)
-        ny, nx = self.data.shape
-        with np.errstate(invalid="ignore"):
-            inside = (row >= 0) & (row <= ny - 1) & (col >= 0) & (col <= nx - 1)
-        row = np.where(inside, row, 0.0)
-        col = np.where(inside, col, 0.0)
-        ri = np.clip(np.floor(row), 0, max(ny - 2, 0)).astype(np.intp)
-        ci = np.clip(np.floor(col), 0, max(nx - 2, 0)).astype(np.intp)
-        fr, fc = row - ri, col - ci
+        inside, ri, ci, fr, fc = bilinear_cells(row, col, *self.data.shape)
         d = self.data
         v = ((d[ri, ci] * (1 - fc) + d[ri, ci + 1] * fc) * (1 - fr)
              + (d[ri + 1, ci] * (1 - fc) + d[ri + 1, ci + 1] * fc) * fr)
         return np.where(inside, v, np.nan)
+
+
+def bilinear_cells(row: np.ndarray, col: np.ndarray, ny: int, nx: int):
+    """The cells and weights of bilinear interpolation at fractional (row, col) of an
+    ``ny`` x ``nx`` grid (0 at the first cell's centre): ``(inside, ri, ci, fr, fc)``, the
+    value ``(v[ri, ci] (1 - fc) + v[ri, ci + 1] fc) (1 - fr) + (v[ri + 1, ci] (1 - fc) +
+    v[ri + 1, ci + 1] fc) fr`` where ``inside`` (the points outside: cell (0, 0))."""
+    with np.errstate(invalid="ignore"):
+        inside = (row >= 0) & (row <= ny - 1) & (col >= 0) & (col <= nx - 1)
+    row = np.where(inside, row, 0.0)
+    col = np.where(inside, col, 0.0)
+    ri = np.clip(np.floor(row), 0, max(ny - 2, 0)).astype(np.intp)
+    ci = np.clip(np.floor(col), 0, max(nx - 2, 0)).astype(np.intp)
+    return inside, ri, ci, row - ri, col - ci
 
 
 def _read_nan(ds, band: int) -> np.ndarray:

@@ -47,6 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dem import bilinear_cells
+
 TILE = 256  # texture pixels a side of a tile (= texture.tif's blocks)
 SIGMA = 1.2  # the optics' PSF in texture pixels: 0.6 GSD at GSD / 2
 SPACINGS = tuple(2 ** k for k in range(1, 13))  # octaves' lattice spacings, pixels
@@ -386,14 +388,7 @@ class TiledTexture:
         on the tiles (the same values as on the whole texture)."""
         self.calls += 1
         row, col = self.pixel(np.asarray(lon, np.float64), np.asarray(lat, np.float64))
-        ny, nx = self.rows, self.cols
-        with np.errstate(invalid="ignore"):
-            inside = (row >= 0) & (row <= ny - 1) & (col >= 0) & (col <= nx - 1)
-        row = np.where(inside, row, 0.0)
-        col = np.where(inside, col, 0.0)
-        ri = np.clip(np.floor(row), 0, max(ny - 2, 0)).astype(np.intp)
-        ci = np.clip(np.floor(col), 0, max(nx - 2, 0)).astype(np.intp)
-        fr, fc = row - ri, col - ci
+        inside, ri, ci, fr, fc = bilinear_cells(row, col, self.rows, self.cols)
         t, ntc = TILE, self.ntc
         t1 = t + 1
         # each point's tile (the points outside use cell (0, 0): tile 0) and, for the points on
