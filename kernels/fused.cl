@@ -62,8 +62,10 @@ ALWAYS_INLINE double4 fused_grid_row(__global const double *q, int gx, double ay
         double fl = resample_floor(line), fs = resample_floor(sample);                           \
         double wl = line - fl, ws = sample - fs;                                                  \
         int l0 = (int)fl - row0, s0 = (int)fs - col0;                                             \
-        int ra = RESAMPLE_CLAMP(l0, 0, src_rows - 1), rb = RESAMPLE_CLAMP(l0 + 1, 0, src_rows - 1); \
-        int ca = RESAMPLE_CLAMP(s0, 0, src_cols - 1), cb = RESAMPLE_CLAMP(s0 + 1, 0, src_cols - 1); \
+        int ra = RESAMPLE_CLAMP(l0, 0, src_rows - 1);                                             \
+        int rb = RESAMPLE_CLAMP(l0 + 1, 0, src_rows - 1);                                         \
+        int ca = RESAMPLE_CLAMP(s0, 0, src_cols - 1);                                             \
+        int cb = RESAMPLE_CLAMP(s0 + 1, 0, src_cols - 1);                                         \
         const size_t plane = (size_t)src_rows * (size_t)src_cols;                                 \
         __global const ST *pa = src + (size_t)ra * (size_t)src_cols;                              \
         __global const ST *pb = src + (size_t)rb * (size_t)src_cols;                              \
@@ -133,13 +135,21 @@ ALWAYS_INLINE double4 fused_floor4(double4 x) {
 
 /* fused_bilinear of four points and the conversion of to_<int>_value (resample.cl), lane by
  * lane in int (the fused integer types fit in one) */
-#define FUSED_BILINEAR4(SFX, ST, OT, LO, HI)                                                      \
+#define FUSED_BILINEAR4(SFX, ST, OT, LO, HI, CONV)                                                \
     ALWAYS_INLINE void fused_bilinear4_##SFX(                                                     \
         __global const ST *src, int bands, int src_rows, int src_cols, int row0, int col0,        \
         int img_lines, int img_samples, double4 line, double4 sample, __global OT *dst,          \
         size_t n, size_t i, int has_nd, float nd, float dst_nodata, double out_nodata) {          \
         long4 in = (line >= -0.5) & (line <= img_lines - 0.5) & (sample >= -0.5) &                \
                    (sample <= img_samples - 0.5);                                                 \
+        if (!(in.s0 | in.s1 | in.s2 | in.s3)) { /* all four outside the image (or NaN) */          \
+            OT o = CONV(dst_nodata, out_nodata);                                                  \
+            for (int b = 0; b < bands; b++) {                                                     \
+                __global OT *d = dst + b * n + i;                                                 \
+                d[0] = d[1] = d[2] = d[3] = o;                                                    \
+            }                                                                                     \
+            return;                                                                               \
+        }                                                                                         \
         line = SELD((double4)0.0, line, in);                                                      \
         sample = SELD((double4)0.0, sample, in);                                                  \
         double4 fl = fused_floor4(line), fs = fused_floor4(sample);                               \
@@ -184,16 +194,45 @@ ALWAYS_INLINE double4 fused_floor4(double4 x) {
             p += plane;                                                                           \
         }                                                                                         \
     }
-FUSED_BILINEAR4(u8, uchar, uchar, 0.0, 255.0)
-FUSED_BILINEAR4(u16, ushort, ushort, 0.0, 65535.0)
-FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
+FUSED_BILINEAR4(u8, uchar, uchar, 0.0, 255.0, to_uint8_value)
+FUSED_BILINEAR4(u16, ushort, ushort, 0.0, 65535.0, to_uint16_value)
+FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0, to_int16_value)
+#define fused_nodata_u8 to_uint8_value /* the output's nodata, as its type's rule writes it */
+#define fused_nodata_u16 to_uint16_value
+#define fused_nodata_i16 to_int16_value
 
 
-/* FUSED_RUN4(SFX, FAST): the uniform run of FUSED_KERNEL (x0 .. x1 - 1, FUSED_RUN pixels in
+/* Whether a uniform run maps outside the image whatever its pixels' heights: its pixels'
+ * coordinates are sum_l w_l(t) (a_l + ax b_l), linear in ax (extremes at the run's ends) and,
+ * for the heights of the tile (t in [0, K - 1]: its DEM range, dem_range), within
+ * Lebesgue's constant (1, 1.25, 1.63, 2.21 for K = 2..5 equispaced levels) times the half
+ * range of the node values from their middle: taken as 3, and a pixel of margin. Such a run is
+ * all nodata (NaN heights give nodata too): the same bytes without its DEM samples. */
+ALWAYS_INLINE int fused_run_outside(const double4 *q, int levels, double ax0, double ax1,
+                                    int img_lines, int img_samples) {
+    double lmin = INFINITY, lmax = -INFINITY, smin = INFINITY, smax = -INFINITY;
+    for (int l = 0; l < levels; l++) {
+        double l0 = q[l].s0 + ax0 * q[l].s1, l1 = q[l].s0 + ax1 * q[l].s1;
+        double s0 = q[l].s2 + ax0 * q[l].s3, s1 = q[l].s2 + ax1 * q[l].s3;
+        lmin = fmin(lmin, fmin(l0, l1));
+        lmax = fmax(lmax, fmax(l0, l1));
+        smin = fmin(smin, fmin(s0, s1));
+        smax = fmax(smax, fmax(s0, s1));
+    }
+    double lc = 0.5 * (lmin + lmax), lr = 1.5 * (lmax - lmin) + 1.0;
+    double sc = 0.5 * (smin + smax), sr = 1.5 * (smax - smin) + 1.0;
+    /* (NaN nodes: every comparison false, not outside) */
+    return lc + lr < -0.5 || lc - lr > img_lines - 0.5 || sc + sr < -0.5 ||
+           sc - sr > img_samples - 0.5;
+}
+#define FUSED_NODATA_1(SFX, a, b) fused_nodata_##SFX(a, b)
+#define FUSED_NODATA_0(SFX, a, b) ((float)(a)) /* float32 output: the value as is */
+
+/* FUSED_RUN4(SFX, FAST, OT): the uniform run of FUSED_KERNEL (x0 .. x1 - 1, FUSED_RUN pixels in
  * coarse cell (ciy, ix) and grid cell (giy, jx)), four pixels at a time: heights and coordinates
  * in double4; the resampling in double4 on the fast path (FAST: an integer source, bilinear),
  * else resample_at lane by lane */
-#define FUSED_RUN4(SFX, FAST)                                                                     \
+#define FUSED_RUN4(SFX, FAST, OT)                                                                 \
     {                                                                                             \
         int k = ciy * g_cols + ix;                                                                \
         double2 dr = fused_row(g_drow + k, g_cols, cay), dc = fused_row(g_dcol + k, g_cols, cay); \
@@ -201,6 +240,13 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
         double4 q[5];                                                                             \
         for (int l = 0; l < levels; l++)                                                          \
             q[l] = fused_grid_row(grid + 2 * ((l * gy + giy) * gx + jx), gx, gay);                \
+        if (fused_run_outside(q, levels, x0 * ginv - jx, (x1 - 1) * ginv - jx, img_lines,         \
+                              img_samples)) {                                                     \
+            OT o = FUSED_NODATA_##FAST(SFX, dst_nodata, out_nodata);                              \
+            for (int b = 0; b < bands; b++)                                                       \
+                for (int x = x0; x < x1; x++) out[b * n + (size_t)y * (size_t)width + x] = o;    \
+            return;                                                                               \
+        }                                                                                         \
         for (int x = x0; x < x1; x += 4) {                                                        \
             double4 px = (double)x + (double4)(0.0, 1.0, 2.0, 3.0);                               \
             double4 cax = px * cinv - (double)ix;                                                 \
@@ -208,7 +254,7 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
                                    dc.x + cax * dc.y);                                            \
             if (has_geoid) h = h + (de.x + cax * de.y);                                           \
             double4 gax = px * ginv - (double)jx, w[5];                                           \
-            lagrange_weights4(levels, (h - h0) * idh, w);                                           \
+            lagrange_weights4(levels, (h - h0) * idh, w);                                         \
             double4 line = 0.0, sample = 0.0; /* NaN where h is */                                \
             for (int l = 0; l < levels; l++) {                                                    \
                 line += w[l] * (q[l].s0 + gax * q[l].s1);                                         \
@@ -261,7 +307,7 @@ FUSED_BILINEAR4(i16, short, short, -32768.0, 32767.0)
         if (!bicubic && x1 - x0 == FUSED_RUN &&                                                   \
             ix == CLAMPI(FLOOR_NONNEG((x1 - 1) * cinv), 0, g_cols - 2) &&                         \
             jx == CLAMPI(FLOOR_NONNEG((x1 - 1) * ginv), 0, gx - 2)) {                             \
-            FUSED_RUN4(SFX, FAST)                                                                 \
+            FUSED_RUN4(SFX, FAST, OT)                                                             \
             return;                                                                               \
         }                                                                                         \
         int cix = -1, gix = -1; /* the cells whose values are held */                             \

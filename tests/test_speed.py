@@ -152,6 +152,30 @@ def test_fused_pass_equals_the_three_kernels(dtype, bands, method, with_nd, geoi
     assert 0 < fill.mean() < 0.6
 
 
+@pytest.mark.parametrize("levels", [2, 5])
+def test_fused_pass_across_the_image_edges(levels):
+    """A tile that leaves the image across its first sample and its last line, the height
+    moving the edge within runs: the runs that map outside whatever the height are skipped
+    (fused_run_outside, its bound on the Lagrange levels), those that cross the edge are not:
+    the same values as the three kernels, nodata and values both on the double4 path."""
+    height, width = 40, 96
+    cg, dem, nodes, step, h0, dh, src, nd, dst_nd, kern = _case(
+        "uint16", 1, "bilinear", False, False, (height, width), 16.0, levels)
+    nodes = nodes.copy()
+    nodes[..., 1] -= 60.0 + 25.0 * np.linspace(-1, 1, levels)[:, None, None]  # samples -70..75
+    nodes[..., 0] += 60.0 + 15.0 * np.linspace(-1, 1, levels)[:, None, None]  # lines 51..117
+    code = METHODS["bilinear"]
+    want = _three_kernels(kern, cg, height, width, nodes, step, h0, dh, src, code, nd, dst_nd)
+    got = grid_resample(kern, cg, height, width, nodes, step, h0, dh, src, WIN[0], WIN[2],
+                        IMG[0], IMG[1], code, nd, dst_nd)
+    _same_to_rounding(got, want, dst_nd)
+    fill = (want == dst_nd).reshape(height, width)
+    assert 0.2 < fill.mean() < 0.8  # both sides of the edges
+    # some 16 px runs wholly outside, some crossing the edge
+    runs = fill[:, :width - width % 16].reshape(height, -1, 16)
+    assert np.any(runs.all(axis=2)) and np.any(runs.any(axis=2) & ~runs.all(axis=2))
+
+
 @pytest.mark.parametrize("dtype,bands,method,with_nd,geoid,hw,step,levels", CASES[::2])
 def test_fused_pass_against_the_numpy_twins(dtype, bands, method, with_nd, geoid, hw, step,
                                             levels):
