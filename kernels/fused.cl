@@ -214,14 +214,20 @@ ALWAYS_INLINE int fused_run_outside(const double4 *q, int levels, double ax0, do
     for (int l = 0; l < levels; l++) {
         double l0 = q[l].s0 + ax0 * q[l].s1, l1 = q[l].s0 + ax1 * q[l].s1;
         double s0 = q[l].s2 + ax0 * q[l].s3, s1 = q[l].s2 + ax1 * q[l].s3;
-        lmin = fmin(lmin, fmin(l0, l1));
-        lmax = fmax(lmax, fmax(l0, l1));
-        smin = fmin(smin, fmin(s0, s1));
-        smax = fmax(smax, fmax(s0, s1));
+        /* (comparisons, not fmin/fmax: PoCL calls its library for those; a NaN node leaves
+         * the bounds as they were, and a pixel that uses it is nodata anyway) */
+        lmin = l0 < lmin ? l0 : lmin;
+        lmin = l1 < lmin ? l1 : lmin;
+        lmax = l0 > lmax ? l0 : lmax;
+        lmax = l1 > lmax ? l1 : lmax;
+        smin = s0 < smin ? s0 : smin;
+        smin = s1 < smin ? s1 : smin;
+        smax = s0 > smax ? s0 : smax;
+        smax = s1 > smax ? s1 : smax;
     }
     double lc = 0.5 * (lmin + lmax), lr = 1.5 * (lmax - lmin) + 1.0;
     double sc = 0.5 * (smin + smax), sr = 1.5 * (smax - smin) + 1.0;
-    /* (NaN nodes: every comparison false, not outside) */
+    /* (all nodes NaN: the bounds infinite, the middle NaN, every comparison false) */
     return lc + lr < -0.5 || lc - lr > img_lines - 0.5 || sc + sr < -0.5 ||
            sc - sr > img_samples - 0.5;
 }
