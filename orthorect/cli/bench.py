@@ -11,8 +11,8 @@ from .options import check_paths, overwrite_option, quiet_option
 @click.command("bench")
 @click.option("--size", default=8000, show_default=True, type=click.IntRange(256, 40000),
               help="Lines and samples of the simulated scene (output ~1.5 x as many pixels; "
-                   "8000: the size of issue 11's jobs, ~2 min with gdalwarp on 2 cores; a "
-                   "small scene measures mostly the start-up).")
+                   "8000: ~2 min with gdalwarp on 2 cores; a small scene measures mostly "
+                   "the start-up).")
 @click.option("--repeat", default=3, show_default=True, type=click.IntRange(1, 20),
               help="Runs of every tool, alternated; the best is kept.")
 @click.option("--jobs", default="rpc,rigorous", show_default=True,
