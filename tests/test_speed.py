@@ -223,13 +223,21 @@ def test_error_check_points_on_the_host_equal_the_device(bicubic, geoid):
     points outside, the bicubic fallback next to the edges)."""
     height, width = 45, 70
     cg, dem, nodes, step, h0, dh = _tile(height, width, 16.0, 3, geoid, 11)
+    import dataclasses
+
+    rows, cols = np.mgrid[0:cg.rows, 0:cg.cols]  # lon, lat of their own (the tile's are 0)
+    cg = dataclasses.replace(cg, lon=5.0 + 0.01 * cols + 1e-4 * rows * cols,
+                             lat=43.0 - 0.01 * rows + 2e-5 * cols ** 2)
     kern = TileKernels(None, dem, bicubic=bicubic, engine=get_engine())
     idx = np.random.default_rng(3).choice(height * width, 400, replace=False).astype(np.int32)
     px, py = (idx % width).astype(float), (idx // width).astype(float)
     g = refo.geodetic_points(cg, dem, px, py, bicubic)
-    full = refo.pixel_geodetic(cg, dem, height, width, bicubic).reshape(-1, 3)[idx]
-    assert np.array_equal(np.isnan(g), np.isnan(full))
-    assert np.array_equal(g[np.isfinite(g)], full[np.isfinite(full)])  # the same values
+    # the heights against the kernel's (tile_heights), lon/lat against each grid on its own
+    dev_h = kern.heights(cg, height, width)[1].reshape(-1)[idx]
+    assert np.array_equal(np.isnan(g[:, 2]), np.isnan(dev_h))
+    assert np.nanmax(np.abs(g[:, 2] - dev_h)) < 1e-9
+    for k, grid in enumerate((cg.lon, cg.lat)):
+        assert np.array_equal(g[:, k], refo.coarse_bilinear(grid, cg.step, px, py))
     assert 0.05 < np.mean(np.isnan(g[:, 2])) < 0.6  # holes and the outside both met
     got = refo.grid_points(g[:, 2], px, py, nodes, step, h0, dh)
     want = kern.grid_at(cg, width, idx, nodes, step, h0, dh)  # the kernel

@@ -12,15 +12,16 @@ and :func:`orthorect.engine.resample.to_dtype`).
 
 What it saves (measured on the 54 Mpx RPC job of ``bench/vs_gdal.py``, 2 cores, PoCL): the
 16 bytes of coordinates per pixel written and read back, the host's float32 copy of each
-source window, two launches per tile; the row form and the double4 lanes: 14.0 -> 7.3 CPU ms
-per 512 x 512 uint16 bilinear tile (nearest 10.5 -> 7.1, bicubic 18.5 -> 14.3).
+source window, two launches per tile; the row form, the double4 lanes and the early outs
+(pixels and runs outside the image): 15.2 -> 5.5 CPU ms per 512 x 512 uint16 bilinear tile
+with source nodata (nearest 10.5 -> 7.1, bicubic 18.5 -> 14.3; bench/README.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .launch import InFlight, const_buffer, launch, read_back, work_buffer
+from .launch import const_buffer, launch, read_back, work_buffer
 from .resample import check_nodata
 
 # image (= output) types the fused pass reads and writes; the others take the three kernels
@@ -80,6 +81,3 @@ def grid_resample(kern, cg, height: int, width: int, nodes: np.ndarray, gstep: f
            np.float32(dst_nodata), np.float64(dst_nodata), np.int32(bool(np.any(cg.geoid))),
            queue=queue)
     return read_back(eng, out, (bands, n), dt, queue=queue, wait=wait)
-
-
-FusedRun = InFlight  # a fused pass in flight (its block's copy back)

@@ -97,13 +97,7 @@ def pixel_geodetic(cg: CoarseGrids, dem: np.ndarray, height: int, width: int,
                    bicubic: bool = False) -> np.ndarray:
     """Twin of ``tile_geodetic``: lon, lat, h per tile pixel, shape (height, width, 3)."""
     py, px = np.mgrid[0:height, 0:width].astype(np.float64)
-    lon = coarse_bilinear(cg.lon, cg.step, px, py)
-    lat = coarse_bilinear(cg.lat, cg.step, px, py)
-    r = coarse_bilinear(cg.drow, cg.step, px, py)
-    c = coarse_bilinear(cg.dcol, cg.step, px, py)
-    n = coarse_bilinear(cg.geoid, cg.step, px, py)
-    h = dem_sample(dem.astype(np.float32), r, c, bicubic) + n
-    return np.stack([lon, lat, h], axis=-1)
+    return geodetic_points(cg, dem, px, py, bicubic)
 
 
 def ortho_exact(tm, cg: CoarseGrids, dem: np.ndarray, height: int, width: int,

@@ -169,7 +169,9 @@ class PreparedScene:
                     np.uint8).reshape(hh, ww)
             return (r0, c0, hh, ww), block.reshape(bands, hh, ww), tg.report
 
-        with one_blas_thread():  # (engine/blas.py: its spinning threads take the kernels' cores)
+        # (engine/blas.py: its spinning threads take the kernels' cores; here too for batch's
+        # tile tasks, which call compute without orthorectify)
+        with one_blas_thread():
             yield from self._tiles(tiles, progress, start, finish)
 
     def _tiles(self, tiles, progress, start, finish):

@@ -60,7 +60,7 @@ class TileGrid:
                  size: tuple[int, int], method: int, src_nodata: float | None,
                  nodata: float, queue=None):
         """The resampled tile in ``src``'s type, in one pass, in flight on ``queue``: a
-        :class:`~orthorect.engine.fused.FusedRun` (:func:`grid_resample`)."""
+        :class:`~orthorect.engine.launch.InFlight` (:func:`grid_resample`)."""
         return grid_resample(self.kern, self.cg, self.height, self.width, self.nodes,
                              self.step, self.h0, self.dh, src, window[0], window[2], size[0],
                              size[1], method, src_nodata, nodata, queue=queue, wait=False)
